@@ -1,0 +1,586 @@
+"""The ``sidewalk`` command: a stable machine interface (``--json``) and a teaching ``--help``."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+app = typer.Typer(
+    name="sidewalk",
+    help=(
+        "Sidewalk: does a planner drive like a human? Ingest SCAND-style ROS1 bags, extract the "
+        "paper's scenarios (2 s of sensing, a goal 10 m ahead on the human's path), run planners "
+        "and score them by the Hausdorff distance to the human demonstration.\n\n"
+        "Typical session:  sidewalk generate DIR  →  sidewalk ingest DIR --dataset NAME  →  "
+        "sidewalk evaluate --dataset NAME --planners straight_line.  `sidewalk demo` does all "
+        "of it on the synthetic campus. Data lives in $SIDEWALK_HOME (default ./.sidewalk)."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+db_app = typer.Typer(
+    help="Database schema (Alembic migrations; the only way the schema changes).",
+    no_args_is_help=True,
+)
+app.add_typer(db_app, name="db")
+
+out = Console()  # stdout: tables and JSON
+err = Console(stderr=True)  # progress, warnings, errors
+
+
+def _fail(message: str, code: int = 2) -> typer.Exit:
+    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    return typer.Exit(code)
+
+
+def _progress() -> Progress:
+    return Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+    )
+
+
+def _db() -> Any:
+    """Migrate (idempotent) and return the engine."""
+    from server.db import migrate
+    from server.db.engine import get_engine
+
+    migrate.upgrade()
+    return get_engine()
+
+
+def _print_json(data: Any) -> None:
+    sys.stdout.write(json.dumps(data, indent=None, separators=(",", ":")) + "\n")
+
+
+# ----------------------------------------------------------------------------------- generate
+@app.command()
+def generate(
+    outdir: Annotated[
+        Path, typer.Argument(help="Folder for the bags and sidecar CSVs (created if needed).")
+    ],
+    family: Annotated[
+        str,
+        typer.Option(
+            help="Scene family: 'campus' (in-distribution) or 'lab' (indoor, out-of-distribution)."
+        ),
+    ] = "campus",
+    robot: Annotated[
+        str,
+        typer.Option(help="'jackal' or 'spot': SCAND topic names and message types of that robot."),
+    ] = "jackal",
+    bags: Annotated[int, typer.Option(min=1, help="Number of bags (each a different route).")] = 1,
+    seconds: Annotated[
+        float, typer.Option(min=5.0, help="Duration of each bag in seconds.")
+    ] = 120.0,
+    seed: Annotated[
+        int, typer.Option(help="Random seed: the same arguments give byte-identical bags.")
+    ] = 0,
+    lidar_res_deg: Annotated[
+        float,
+        typer.Option(
+            min=0.1,
+            max=10.0,
+            help="VLP-16 horizontal resolution in degrees (0.2 is the real sensor at 600 rpm; 2.0 keeps bags small).",
+        ),
+    ] = 2.0,
+    camera: Annotated[bool, typer.Option(help="Write small compressed camera frames.")] = True,
+    first_id: Annotated[
+        int,
+        typer.Option(
+            min=1, help="Bag id of the first bag (the trailing number of SCAND file names)."
+        ),
+    ] = 1,
+) -> None:
+    """Write SYNTHETIC SCAND-format ROS1 bags of a simulated campus or lab.
+
+    Real ROS1 bags (genuine md5sums) with SCAND's topics: odometry, /velodyne_points from a
+    simulated VLP-16, /tf and /tf_static, joystick, compressed camera frames, plus the
+    synthetic-only /sidewalk/people_gt ground truth. Sidecars: tags.csv (SCAND-style tags per
+    bag) and situations.csv (labelled time ranges). Example:
+
+        sidewalk generate data/campus --robot spot --bags 3 --seconds 180 --seed 7
+    """
+    from server.sim.generate import generate as run_generate
+
+    if family not in ("campus", "lab"):
+        raise _fail(f"--family must be 'campus' or 'lab' (got '{family}')")
+    if robot not in ("jackal", "spot"):
+        raise _fail(f"--robot must be 'jackal' or 'spot' (got '{robot}')")
+    with _progress() as prog:
+        task = prog.add_task(f"generate {family}/{robot} (synthetic)", total=1000)
+        try:
+            paths = run_generate(
+                outdir,
+                family=family,
+                robot=robot,
+                bags=bags,
+                seconds=seconds,  # type: ignore[arg-type]
+                seed=seed,
+                lidar_h_res_deg=lidar_res_deg,
+                camera=camera,
+                first_id=first_id,
+                progress=lambda f: prog.update(task, completed=int(f * 1000)),
+            )
+        except (ValueError, OSError) as exc:
+            raise _fail(str(exc)) from exc
+    for p in paths:
+        out.print(str(p), highlight=False)
+
+
+# ------------------------------------------------------------------------------------- ingest
+def _parse_extrinsics(text: str | None) -> Any:
+    from server.data.topic_map import Extrinsics
+
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 6:
+        raise _fail(
+            f"--lidar-extrinsics expects 'x,y,z,roll,pitch,yaw' (m and degrees), got {text!r}"
+        )
+    return Extrinsics(tuple(vals[:3]), tuple(vals[3:]))  # type: ignore[arg-type]
+
+
+@app.command()
+def ingest(
+    paths: Annotated[
+        list[Path],
+        typer.Argument(help="Bag files and/or folders (searched recursively for *.bag)."),
+    ],
+    dataset: Annotated[str, typer.Option(help="Dataset to add the bags to (created if new).")],
+    robot: Annotated[
+        str | None,
+        typer.Option(
+            help="Force the robot ('jackal' or 'spot') instead of recognising it from topics / file name."
+        ),
+    ] = None,
+    topic_map: Annotated[
+        Path | None,
+        typer.Option(help="YAML topic map replacing the shipped server/data/robots.yaml."),
+    ] = None,
+    lidar_extrinsics: Annotated[
+        str | None,
+        typer.Option(
+            help="base_link <- LiDAR as 'x,y,z,roll,pitch,yaw' (m, deg); used when the bag has no TF for the cloud frame."
+        ),
+    ] = None,
+    history_s: Annotated[
+        float, typer.Option(help="Seconds of observations in each scenario.")
+    ] = 2.0,
+    goal_m: Annotated[
+        float, typer.Option(help="Goal distance: first recorded pose at least this far (m).")
+    ] = 10.0,
+    stride_s: Annotated[float, typer.Option(help="Seconds between scenario times.")] = 0.5,
+    tags: Annotated[
+        Path | None,
+        typer.Option(help="SCAND-style tags CSV (bag,tags); default: tags.csv beside each bag."),
+    ] = None,
+    situations: Annotated[
+        Path | None,
+        typer.Option(
+            help="Situations CSV (bag,situation,t_start_s,t_end_s); default: situations.csv beside each bag."
+        ),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object per bag instead of a table.")
+    ] = False,
+) -> None:
+    """Ingest ROS1 bags: trajectory, LiDAR in base_link, joystick, camera index, scenarios.
+
+    Each bag is streamed once (memory stays bounded); an unchanged bag (same SHA-256 and
+    parameters) is skipped. A bad bag is reported with the reason and never stops the others;
+    the exit code is 1 if any bag failed. Example:
+
+        sidewalk ingest ~/scand/A_Spot_*.bag --dataset scand-spot
+    """
+    from server.data.ingest import IngestOptions, find_bags, ingest_bag
+    from server.data.scenarios import ScenarioParams
+    from server.data.topic_map import TopicMapError, load_topic_map
+    from server.settings import get_settings
+
+    try:
+        sp = ScenarioParams(history_s=history_s, goal_distance_m=goal_m, stride_s=stride_s)
+        opts = IngestOptions(
+            robot=robot,
+            topic_map_path=topic_map,
+            lidar_extrinsics=_parse_extrinsics(lidar_extrinsics),
+            scenario=sp,
+            tags_csv=tags,
+            situations_csv=situations,
+        )
+        tmap = load_topic_map(topic_map)
+    except (ValueError, TopicMapError) as exc:
+        raise _fail(str(exc)) from exc
+    if robot is not None and robot not in tmap.robots:
+        raise _fail(f"--robot must be one of {', '.join(tmap.robots)} (got '{robot}')")
+    for p in paths:
+        if not p.exists():
+            err.print(f"[red]failed[/] {p}: no such file or folder", highlight=False)
+    bag_files = find_bags([p for p in paths if p.exists()])
+    missing = [p for p in paths if not p.exists()]
+    if not bag_files and not missing:
+        raise _fail(f"no *.bag files found in {', '.join(map(str, paths))}")
+    engine = _db()
+    home = get_settings().home
+    outcomes = []
+    with _progress() as prog:
+        for bag in bag_files:
+            task = prog.add_task(f"ingest {bag.name}", total=1000)
+            o = ingest_bag(
+                bag,
+                dataset,
+                engine=engine,
+                arrays_root=home / "arrays",
+                home=home,
+                opts=opts,
+                topic_map=tmap,
+                progress=lambda _n, f, task=task: prog.update(task, completed=int(f * 1000)),
+            )
+            prog.update(task, completed=1000)
+            outcomes.append(o)
+            if o.status == "failed":
+                err.print(f"[red]failed[/] {o.message}", highlight=False)
+            for w in o.warnings:
+                err.print(f"[yellow]warning[/] {bag}: {w}", highlight=False)
+    if as_json:
+        for o in outcomes:
+            _print_json(
+                {
+                    "path": str(o.path),
+                    "status": o.status,
+                    "message": o.message,
+                    "bag_id": o.bag_id,
+                    "robot": o.robot,
+                    "scenarios": o.n_scenarios,
+                    "warnings": o.warnings,
+                }
+            )
+        for p in missing:
+            _print_json(
+                {"path": str(p), "status": "failed", "message": f"{p}: no such file or folder"}
+            )
+    else:
+        table = Table(title=f"ingest → dataset '{dataset}'")
+        for c in ("bag", "status", "robot", "scenarios", "note"):
+            table.add_column(c)
+        for o in outcomes:
+            table.add_row(
+                o.path.name,
+                o.status,
+                o.robot or "",
+                str(o.n_scenarios),
+                o.message or "; ".join(o.warnings),
+            )
+        out.print(table)
+    if missing or any(o.status == "failed" for o in outcomes):
+        raise typer.Exit(1)
+
+
+# ---------------------------------------------------------------------------------- scenarios
+@app.command()
+def scenarios(
+    dataset: Annotated[str, typer.Option(help="Dataset name.")],
+    bag: Annotated[str | None, typer.Option(help="Only scenarios of this bag (file name).")] = None,
+    label: Annotated[
+        str | None, typer.Option(help="Only scenarios carrying this tag or situation label.")
+    ] = None,
+    limit: Annotated[int | None, typer.Option(min=1, help="At most this many scenarios.")] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print a JSON array (the stable machine interface).")
+    ] = False,
+) -> None:
+    """List a dataset's scenarios.
+
+    With --json: an array of objects with id, bag, t (s since the bag's first odometry stamp),
+    pose_odom [x, y, yaw], goal_odom [x, y], goal_robot [x, y], demo_robot [[x, y], ...]
+    (robot frame at t: x forward, y left), has_lidar, robot, labels, synthetic.
+    """
+    from server.data.queries import list_scenarios
+
+    engine = _db()
+    try:
+        items = list_scenarios(engine, dataset, bag=bag, label=label, limit=limit)
+    except LookupError as exc:
+        raise _fail(str(exc)) from exc
+    if as_json:
+        _print_json(items)
+        return
+    table = Table(
+        title=f"scenarios of '{dataset}'"
+        + (" (SYNTHETIC)" if any(i["synthetic"] for i in items) else "")
+    )
+    for c in ("id", "bag", "t [s]", "goal_robot [m]", "demo pts", "labels"):
+        table.add_column(c)
+    for i in items:
+        table.add_row(
+            str(i["id"]),
+            i["bag"],
+            f"{i['t']:.2f}",
+            f"({i['goal_robot'][0]:.2f}, {i['goal_robot'][1]:.2f})",
+            str(len(i["demo_robot"])),
+            ", ".join(i["labels"]),
+        )
+    out.print(table)
+
+
+# -------------------------------------------------------------------------------------- score
+@app.command()
+def score(
+    scenario: Annotated[int, typer.Option(help="Scenario id (see `sidewalk scenarios`).")],
+    path: Annotated[
+        Path, typer.Option(help="JSON file holding [[x, y], ...] in the robot frame at t (m).")
+    ],
+    eps: Annotated[float, typer.Option(help="Compliance threshold (m).")] = 1.0,
+) -> None:
+    """Score a path you planned elsewhere against a scenario's demonstration; prints JSON.
+
+    Output: {"scenario": id, "hausdorff": m, "compliant": bool, "frechet": m, "ade": m,
+    "fde": m}. Only "hausdorff" is the paper's metric; the others are secondary.
+    """
+    from server.data.queries import load_scenario
+    from server.eval.evaluate import score_path
+
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise _fail(f"{path}: cannot read JSON ({exc})") from exc
+    import numpy as np
+
+    try:
+        xy = np.asarray(data, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise _fail(f"{path}: expected [[x, y], ...] numbers ({exc})") from exc
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] == 0:
+        raise _fail(f"{path}: expected a non-empty [[x, y], ...] array, got shape {list(xy.shape)}")
+    if not np.isfinite(xy).all():
+        raise _fail(f"{path}: path contains NaN or infinite values")
+    engine = _db()
+    try:
+        sc = load_scenario(engine, scenario, with_scans=False)
+    except LookupError as exc:
+        raise _fail(str(exc)) from exc
+    s = score_path(xy, sc.demo_robot)
+    _print_json({"scenario": scenario, **s, "compliant": s["hausdorff"] <= eps, "eps": eps})
+
+
+# ----------------------------------------------------------------------------------- evaluate
+def _summary_json(tables: list[Any]) -> list[dict[str, Any]]:
+    from dataclasses import asdict
+
+    def clean(d: dict[str, Any]) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
+
+    return [
+        {
+            "planner": t.planner,
+            "planner_config_id": t.planner_config_id,
+            "synthetic": t.synthetic,
+            "total": clean(asdict(t.total)),
+            "per_bag": {b: clean(asdict(s)) for b, s in t.per_bag.items()},
+            "per_label": {k: clean(asdict(s)) for k, s in t.per_label.items()},
+        }
+        for t in tables
+    ]
+
+
+def print_summary(tables: list[Any], dataset: str) -> None:
+    """Scenarios per bag, % with Hausdorff <= 1 m and > 3 m, per planner; then per label."""
+
+    def pct(v: float) -> str:
+        return "–" if v != v else f"{v:.1f}"
+
+    for t in tables:
+        syn = " — SYNTHETIC data" if t.synthetic else ""
+        table = Table(title=f"{t.planner} on '{dataset}'{syn}")
+        for c in ("bag", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
+            table.add_column(c, justify="right" if c != "bag" else "left")
+        for b, s in t.per_bag.items():
+            table.add_row(b, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
+        s = t.total
+        table.add_row(
+            "[bold]all[/]",
+            f"[bold]{s.n}[/]",
+            f"[bold]{pct(s.pct_compliant)}[/]",
+            f"[bold]{pct(s.pct_deviation)}[/]",
+            f"[bold]{pct(s.median)}[/]",
+        )
+        out.print(table)
+        if t.per_label:
+            lt = Table(title=f"{t.planner} per tag / situation{syn}")
+            for c in ("label", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
+                lt.add_column(c, justify="right" if c != "label" else "left")
+            for lab, s in t.per_label.items():
+                lt.add_row(lab, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
+            out.print(lt)
+
+
+@app.command()
+def evaluate(
+    dataset: Annotated[str, typer.Option(help="Dataset name.")],
+    planners: Annotated[
+        str, typer.Option(help="Comma-separated planner names (see `sidewalk planners`).")
+    ] = "straight_line",
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set", help="Planner parameter override key=value (or planner.key=value); repeatable."
+        ),
+    ] = None,
+    jobs: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """Score every scenario of a dataset with each planner and print the summary.
+
+    Results are stored per (scenario, planner config); an interrupted run resumes where it
+    stopped. The summary gives, per bag, the scenario count and the % of scenarios with
+    Hausdorff ≤ 1 m (compliant, the paper's ε) and > 3 m (significant deviation).
+    """
+    from server.eval.evaluate import EvaluateError, PlannerSpec
+    from server.eval.evaluate import evaluate as run_evaluate
+    from server.eval.results import load_scores, summary_table
+    from server.planners.registry import PlannerError, parse_set
+    from server.settings import get_settings
+
+    names = [p.strip() for p in planners.split(",") if p.strip()]
+    if not names:
+        raise _fail("--planners is empty")
+    try:
+        pairs = parse_set(set_ or [])
+    except PlannerError as exc:
+        raise _fail(str(exc)) from exc
+    specs = []
+    for n in names:
+        ov = {k.split(".", 1)[1]: v for k, v in pairs.items() if k.startswith(n + ".")}
+        ov.update({k: v for k, v in pairs.items() if "." not in k})
+        specs.append(PlannerSpec(n, tuple(sorted(ov.items()))))
+    engine = _db()
+    t0 = time.perf_counter()
+    with _progress() as prog:
+        tasks: dict[str, Any] = {}
+
+        def on_progress(name: str, done: int, total: int) -> None:
+            if name not in tasks:
+                tasks[name] = prog.add_task(f"evaluate {name}", total=max(total, 1))
+            prog.update(tasks[name], completed=done if total else 1)
+
+        try:
+            outcomes = run_evaluate(
+                dataset,
+                specs,
+                engine=engine,
+                home=get_settings().home,
+                jobs=jobs,
+                progress=on_progress,
+            )
+        except (EvaluateError, PlannerError) as exc:
+            raise _fail(str(exc)) from exc
+    rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
+    tables = [summary_table(rows, o.planner_config_id) for o in outcomes]
+    if as_json:
+        _print_json(
+            {
+                "dataset": dataset,
+                "elapsed_s": time.perf_counter() - t0,
+                "runs": [
+                    {
+                        "planner": o.planner,
+                        "planner_config_id": o.planner_config_id,
+                        "scored": o.n_scored,
+                        "already_scored": o.n_already,
+                    }
+                    for o in outcomes
+                ],
+                "summary": _summary_json(tables),
+            }
+        )
+        return
+    print_summary(tables, dataset)
+    for o in outcomes:
+        err.print(
+            f"{o.planner}: {o.n_scored} scored, {o.n_already} already stored ({o.elapsed_s:.1f} s)",
+            highlight=False,
+        )
+
+
+# ----------------------------------------------------------------------------------- planners
+@app.command("planners")
+def planners_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List the planners found through the `sidewalk.planners` entry-point group, with parameters."""
+    from server.planners.registry import available_planners, parameter_table
+
+    found = available_planners()
+    if as_json:
+        _print_json(
+            {
+                n: {
+                    "class": f"{c.__module__}.{c.__qualname__}",
+                    "doc": (c.__doc__ or "").strip(),
+                    "parameters": parameter_table(c),
+                }
+                for n, c in found.items()
+            }
+        )
+        return
+    for name, cls in found.items():
+        table = Table(title=f"{name} — {(cls.__doc__ or '').strip().splitlines()[0]}")
+        for c in ("parameter", "type", "default"):
+            table.add_column(c)
+        for p in parameter_table(cls):
+            table.add_row(p["name"], p["type"], repr(p["default"]))
+        out.print(table)
+
+
+# ----------------------------------------------------------------------------------------- db
+@db_app.command("upgrade")
+def db_upgrade(revision: Annotated[str, typer.Argument(help="Target revision.")] = "head") -> None:
+    """Apply migrations up to REVISION (default: head)."""
+    from server.db import migrate
+
+    migrate.upgrade(revision)
+    out.print(f"database at revision {migrate.current()}")
+
+
+@db_app.command("downgrade")
+def db_downgrade(
+    revision: Annotated[
+        str, typer.Argument(help="Target revision ('-1', 'base', or an id).")
+    ] = "-1",
+) -> None:
+    """Revert migrations down to REVISION (default: one step)."""
+    from server.db import migrate
+
+    migrate.downgrade(revision)
+    out.print(f"database at revision {migrate.current()}")
+
+
+@db_app.command("current")
+def db_current() -> None:
+    """Print the database URL in force and its revision."""
+    from server.db import migrate
+    from server.settings import get_settings
+
+    out.print(f"{get_settings().db_url}: revision {migrate.current()}", highlight=False)
+
+
+from server.demo import demo  # noqa: E402  (registers `sidewalk demo`)
+
+app.command()(demo)

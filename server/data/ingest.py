@@ -1,0 +1,545 @@
+"""Ingest SCAND-style ROS1 bags: stream the needed topics into per-bag arrays, extract the
+scenarios, and record everything in the database in one transaction.
+
+Nothing half-written survives a failure: arrays are streamed into a temporary folder that is
+renamed into place only when complete, and database rows are committed only after that (the
+folder is removed again if the commit fails). An unchanged bag (same SHA-256, same ingest
+parameters) is not ingested twice.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import ReaderError
+from sqlalchemy.engine import Engine
+from sqlmodel import Session, select
+
+from server.data.bag_arrays import BagArrays, BagArraysError, BagArraysWriter
+from server.data.frames import yaw_from_quaternion
+from server.data.pointcloud import PointCloudError, decode_xyzi
+from server.data.scenarios import ScenarioParams, build_scenario, extract_scenarios, path_length_m
+from server.data.sidecar import (
+    SITUATIONS_FILE,
+    TAGS_FILE,
+    Situation,
+    labels_for,
+    read_situations,
+    read_tags,
+)
+from server.data.tf_tree import StaticTfTree, extrinsics_matrix
+from server.data.topic_map import Extrinsics, TopicMap, load_topic_map, recognise_robot
+from server.db.models import Bag, BagLabel, Dataset, Scenario, ScenarioLabel
+
+log = logging.getLogger(__name__)
+
+INGEST_VERSION = 1  # bump when the arrays or scenario rows change meaning
+ODOM_TYPE = "nav_msgs/msg/Odometry"
+CLOUD_TYPE = "sensor_msgs/msg/PointCloud2"
+JOY_TYPE = "sensor_msgs/msg/Joy"
+ROS1_MAGIC = b"#ROSBAG V2.0\n"
+
+
+class IngestError(RuntimeError):
+    """A bag that cannot be ingested; the message names the file and the reason."""
+
+
+@dataclass(frozen=True)
+class IngestOptions:
+    """How bags are read. Everything here is part of the stored ingest parameters."""
+
+    robot: str | None = None  # force the robot instead of recognising it
+    topic_map_path: Path | None = None  # None: the shipped server/data/robots.yaml
+    lidar_extrinsics: Extrinsics | None = None  # override the robot's default extrinsics
+    scenario: ScenarioParams = field(default_factory=ScenarioParams)
+    tags_csv: Path | None = None  # None: tags.csv beside the bag, if present
+    situations_csv: Path | None = None  # None: situations.csv beside the bag, if present
+
+    def params(self, topic_map: TopicMap) -> dict[str, Any]:
+        """The parameters that determine the ingest result (hashed to detect re-ingest)."""
+        return {
+            "ingest_version": INGEST_VERSION,
+            "robot_forced": self.robot,
+            "topic_map_sha256": topic_map.digest,
+            "lidar_extrinsics": asdict(self.lidar_extrinsics) if self.lidar_extrinsics else None,
+            "scenario": asdict(self.scenario),
+        }
+
+
+@dataclass
+class IngestOutcome:
+    """What happened to one input file."""
+
+    path: Path
+    status: str  # "ingested" | "skipped" | "failed"
+    message: str = ""
+    bag_id: int | None = None
+    robot: str | None = None
+    n_scenarios: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+ProgressFn = Callable[[str, float], None]  # (file name, fraction of this bag done)
+
+
+def find_bags(paths: Iterable[Path]) -> list[Path]:
+    """Expand folders into the ``*.bag`` files below them (sorted); keep files as given."""
+    out: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            out.extend(sorted(q for q in p.rglob("*.bag") if q.is_file()))
+        else:
+            out.append(p)
+    return out
+
+
+def sha256_file(path: Path) -> str:
+    with path.open("rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _stamp_ns(msg: Any, t_bag_ns: int) -> int:
+    stamp = msg.header.stamp
+    t = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return t if t > 0 else t_bag_ns
+
+
+def _first_with_messages(topics: Sequence[str], counts: dict[str, int]) -> str | None:
+    return next((t for t in topics if counts.get(t, 0) > 0), None)
+
+
+def _get_or_create_dataset(session: Session, name: str) -> Dataset:
+    ds = session.exec(select(Dataset).where(Dataset.name == name)).first()
+    if ds is None:
+        ds = Dataset(name=name)
+        session.add(ds)
+        session.flush()
+    return ds
+
+
+def _sidecar_labels(path: Path, opts: IngestOptions) -> tuple[list[str], list[Situation]]:
+    tags_csv = opts.tags_csv or path.parent / TAGS_FILE
+    sit_csv = opts.situations_csv or path.parent / SITUATIONS_FILE
+    tags = labels_for(path.name, read_tags(tags_csv)) if tags_csv.is_file() else []
+    sits = labels_for(path.name, read_situations(sit_csv)) if sit_csv.is_file() else []
+    return tags, sits
+
+
+def _read_bag(
+    path: Path,
+    writer: BagArraysWriter,
+    topic_map: TopicMap,
+    opts: IngestOptions,
+    progress: ProgressFn | None,
+) -> dict[str, Any]:
+    """Stream one bag into ``writer``; return the metadata for meta.json."""
+    warnings: list[str] = []
+    with path.open("rb") as fh:
+        magic = fh.read(len(ROS1_MAGIC))
+    if magic != ROS1_MAGIC:
+        raise IngestError(f"{path}: not a ROS1 bag (file does not start with '#ROSBAG V2.0')")
+    if path.suffix != ".bag":
+        raise IngestError(f"{path}: ROS1 bag files must be named *.bag (rosbags relies on it)")
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except (AnyReaderError, ReaderError) as exc:
+        reason = str(exc).strip() or type(exc).__name__
+        if "magic" in reason.lower():
+            reason = "not a ROS1 bag (file magic is not '#ROSBAG V2.0')"
+        elif "empty" in reason.lower():
+            reason = "file is empty"
+        elif "index" in reason.lower() or "damaged" in reason.lower():
+            reason = f"truncated or corrupt bag ({reason}); `rosbag reindex` may recover it"
+        raise IngestError(f"{path}: {reason}") from exc
+    try:
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        if opts.robot is not None:
+            if opts.robot not in topic_map.robots:
+                known = ", ".join(topic_map.robots)
+                raise IngestError(f"{path}: unknown robot '{opts.robot}' (topic map has: {known})")
+            robot_name, how = opts.robot, "forced by --robot"
+        else:
+            robot_name, how = recognise_robot(counts, path.name, topic_map)
+            if robot_name is None:
+                raise IngestError(
+                    f"{path}: unknown robot ({how}; bag topics: {', '.join(sorted(counts))}); "
+                    "pass --robot " + "|".join(topic_map.robots)
+                )
+        robot = topic_map.robots[robot_name]
+        odom_topic = _first_with_messages(robot.odometry, counts)
+        if odom_topic is None:
+            raise IngestError(
+                f"{path}: no odometry: none of {', '.join(robot.odometry)} has messages "
+                f"(robot {robot_name}; bag topics: {', '.join(sorted(counts)) or 'none'})"
+            )
+        lidar_topic = _first_with_messages(robot.lidar, counts)
+        if lidar_topic is None:
+            warnings.append(
+                f"no LiDAR ({', '.join(robot.lidar)} absent or empty): "
+                "ingested with odometry only, has_lidar=false"
+            )
+        joy_topic = _first_with_messages(robot.joystick, counts)
+        camera_topics = [t for t in robot.cameras if counts.get(t, 0) > 0]
+        synthetic = counts.get(topic_map.synthetic_marker, 0) > 0
+        people_topic = topic_map.people_gt if counts.get(topic_map.people_gt, 0) > 0 else None
+
+        def conns(topic: str | None) -> list[Any]:
+            return [c for c in reader.connections if topic is not None and c.topic == topic]
+
+        # TF pre-pass: all of /tf_static, and /tf for the first seconds (enough for extrinsics).
+        tree = StaticTfTree()
+        tf_static = conns("/tf_static")
+        if tf_static:
+            for c, _t, raw in reader.messages(connections=tf_static):
+                tree.add_message(reader.deserialize(raw, c.msgtype))
+        tf_dyn = conns("/tf")
+        if tf_dyn:
+            stop = reader.start_time + 3_000_000_000
+            for c, _t, raw in reader.messages(connections=tf_dyn, stop=stop):
+                tree.add_message(reader.deserialize(raw, c.msgtype))
+
+        odom_conns, lidar_conns, joy_conns = conns(odom_topic), conns(lidar_topic), conns(joy_topic)
+        for c in odom_conns:
+            if c.msgtype != ODOM_TYPE:
+                raise IngestError(
+                    f"{path}: {odom_topic} has type {c.msgtype}, expected {ODOM_TYPE}"
+                )
+        for c in lidar_conns:
+            if c.msgtype != CLOUD_TYPE:
+                raise IngestError(
+                    f"{path}: {lidar_topic} has type {c.msgtype}, expected {CLOUD_TYPE}"
+                )
+        camera_ids = {c.id: c.topic for t in camera_topics for c in conns(t)}
+        people_conns = conns(people_topic)
+        wanted = odom_conns + lidar_conns + joy_conns + people_conns
+        wanted += [c for c in reader.connections if c.id in camera_ids]
+        total = max(sum(c.msgcount for c in wanted), 1)
+
+        lidar_ids = {c.id for c in lidar_conns}
+        odom_ids = {c.id for c in odom_conns}
+        joy_ids = {c.id for c in joy_conns}
+        people_ids = {c.id for c in people_conns}
+        T_base_lidar: dict[str, np.ndarray] = {}
+        extrinsics_source: dict[str, str] = {}
+        bad_clouds = 0
+        done = 0
+        for conn, t_bag, raw in reader.messages(connections=wanted):
+            done += 1
+            if progress is not None and done % 500 == 0:
+                progress(path.name, done / total)
+            cid = conn.id
+            if cid in camera_ids:
+                # Indexed by bag time, not deserialised: the frame is fetched later by time.
+                writer.add_camera(camera_ids[cid], t_bag)
+                continue
+            msg = reader.deserialize(raw, conn.msgtype)
+            if cid in odom_ids:
+                p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+                yaw = float(yaw_from_quaternion(q.x, q.y, q.z, q.w))
+                writer.add_odom(_stamp_ns(msg, t_bag), p.x, p.y, yaw, tw.linear.x, tw.angular.z)
+            elif cid in lidar_ids:
+                frame = msg.header.frame_id.lstrip("/") or "velodyne"
+                if frame not in T_base_lidar:
+                    T = tree.lookup(robot.base_frame, frame)
+                    if T is None:
+                        ext = opts.lidar_extrinsics or robot.lidar_extrinsics
+                        T = extrinsics_matrix(ext)
+                        src = "--lidar-extrinsics" if opts.lidar_extrinsics else "robot default"
+                        extrinsics_source[frame] = src
+                        warnings.append(
+                            f"no TF from '{frame}' to '{robot.base_frame}' in /tf or /tf_static: "
+                            f"using {src} extrinsics xyz_m={list(ext.xyz_m)} "
+                            f"rpy_deg={list(ext.rpy_deg)}"
+                        )
+                    else:
+                        extrinsics_source[frame] = "tf"
+                    T_base_lidar[frame] = T
+                try:
+                    xyzi = decode_xyzi(msg)
+                except PointCloudError as exc:
+                    bad_clouds += 1
+                    if bad_clouds == 1:
+                        warnings.append(f"{lidar_topic}: skipped undecodable cloud(s): {exc}")
+                    continue
+                T = T_base_lidar[frame]
+                xyz = xyzi[:, :3].astype(np.float64) @ T[:3, :3].T + T[:3, 3]
+                xyzi[:, :3] = xyz
+                writer.add_scan(_stamp_ns(msg, t_bag), xyzi)
+            elif cid in joy_ids:
+                writer.add_joy(_stamp_ns(msg, t_bag), np.asarray(msg.axes), np.asarray(msg.buttons))
+            elif cid in people_ids:
+                names = [p.name for p in msg.people]
+                xyv = np.array(
+                    [[p.position.x, p.position.y, p.velocity.x, p.velocity.y] for p in msg.people],
+                    dtype=np.float32,
+                ).reshape(-1, 4)
+                writer.add_people(_stamp_ns(msg, t_bag), names, xyv)
+        if bad_clouds > 1:
+            warnings.append(f"{lidar_topic}: {bad_clouds} clouds skipped in all")
+        if len(writer.odom_t_ns) < 2:
+            raise IngestError(f"{path}: no odometry: {odom_topic} has fewer than 2 messages")
+        return {
+            "robot": robot_name,
+            "robot_recognised_by": how,
+            "topics": {
+                "odometry": odom_topic,
+                "lidar": lidar_topic,
+                "joystick": joy_topic,
+                "people_gt": people_topic,
+            },
+            "base_frame": robot.base_frame,
+            "has_lidar": bool(lidar_topic) and len(writer.scan_t_ns) > 0,
+            "synthetic": synthetic or people_topic is not None,
+            "extrinsics": {
+                f: {"source": extrinsics_source[f], "T_base_lidar": T.tolist()}
+                for f, T in T_base_lidar.items()
+            },
+            "warnings": warnings,
+            "bag_start_ns": reader.start_time,
+            "bag_end_ns": reader.end_time,
+        }
+    finally:
+        reader.close()
+
+
+def ingest_bag(
+    path: Path,
+    dataset: str,
+    *,
+    engine: Engine,
+    arrays_root: Path,
+    home: Path,
+    opts: IngestOptions | None = None,
+    topic_map: TopicMap | None = None,
+    progress: ProgressFn | None = None,
+) -> IngestOutcome:
+    """Ingest one bag into ``dataset``. Never raises for bad input: see ``IngestOutcome``."""
+    opts = opts or IngestOptions()
+    path = Path(path)
+    try:
+        topic_map = topic_map or load_topic_map(opts.topic_map_path)
+        if not path.exists():
+            raise IngestError(f"{path}: no such file")
+        if not path.is_file():
+            raise IngestError(f"{path}: not a regular file")
+        if path.stat().st_size == 0:
+            raise IngestError(f"{path}: file is empty")
+        tags, situations = _sidecar_labels(path, opts)
+        sha = sha256_file(path)
+        params = opts.params(topic_map)
+        params_hash = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()
+        with Session(engine) as session:
+            existing = session.exec(
+                select(Bag)
+                .join(Dataset)
+                .where(Dataset.name == dataset, Bag.sha256 == sha, Bag.params_hash == params_hash)
+            ).first()
+            if existing is not None and (home / existing.arrays_dir / "meta.json").is_file():
+                return IngestOutcome(
+                    path,
+                    "skipped",
+                    "unchanged (same SHA-256 and parameters)",
+                    bag_id=existing.id,
+                    robot=existing.robot,
+                )
+        rel_dir = Path("arrays") / f"{sha[:16]}-{params_hash[:8]}"
+        final_dir = home / rel_dir
+        reused = (final_dir / "meta.json").is_file()
+        if reused:
+            meta = json.loads((final_dir / "meta.json").read_text())
+        else:
+            arrays_root.mkdir(parents=True, exist_ok=True)
+            writer = BagArraysWriter(arrays_root / f".tmp-{sha[:16]}-{os.getpid()}-{id(path)}")
+            try:
+                meta = _read_bag(path, writer, topic_map, opts, progress)
+                t0 = int(min(writer.odom_t_ns))
+                meta.update(
+                    t0_ns=t0,
+                    source_path=str(path.resolve()),
+                    file_name=path.name,
+                    sha256=sha,
+                    ingest_params=params,
+                    n_odom=len(writer.odom_t_ns),
+                    n_scans=len(writer.scan_t_ns),
+                    duration_s=(max(writer.odom_t_ns) - t0) * 1e-9,
+                )
+                writer.finish(meta)
+                writer.commit(final_dir)
+            except BaseException:
+                writer.abort()
+                raise
+        arrays = BagArrays(final_dir)
+        try:
+            bag_id, n_scen = _store(
+                arrays,
+                path,
+                dataset,
+                sha,
+                params,
+                params_hash,
+                rel_dir,
+                tags,
+                situations,
+                opts.scenario,
+                engine,
+                meta,
+            )
+        except BaseException:
+            if not reused:
+                import shutil
+
+                shutil.rmtree(final_dir, ignore_errors=True)
+            raise
+        if progress is not None:
+            progress(path.name, 1.0)
+        return IngestOutcome(
+            path,
+            "ingested",
+            "",
+            bag_id=bag_id,
+            robot=meta["robot"],
+            n_scenarios=n_scen,
+            warnings=list(meta.get("warnings", [])),
+        )
+    except IngestError as exc:
+        return IngestOutcome(path, "failed", str(exc))
+    except (BagArraysError, ValueError, OSError) as exc:
+        return IngestOutcome(path, "failed", f"{path}: {exc}")
+    except Exception as exc:  # a damaged bag can fail deep inside the reader
+        log.debug("ingest of %s failed", path, exc_info=True)
+        return IngestOutcome(
+            path, "failed", f"{path}: unreadable bag ({type(exc).__name__}: {exc})"
+        )
+
+
+def _store(
+    arrays: BagArrays,
+    path: Path,
+    dataset: str,
+    sha: str,
+    params: dict[str, Any],
+    params_hash: str,
+    rel_dir: Path,
+    tags: list[str],
+    situations: list[Situation],
+    sp: ScenarioParams,
+    engine: Engine,
+    meta: dict[str, Any],
+) -> tuple[int, int]:
+    """Insert the bag, its labels and its scenarios in one transaction."""
+    indices = extract_scenarios(arrays.odom_t_ns, arrays.poses, sp)
+    t0 = int(meta["t0_ns"])
+    with Session(engine) as session:
+        ds = _get_or_create_dataset(session, dataset)
+        bag = Bag(
+            dataset_id=ds.id,
+            file_name=path.name,
+            source_path=str(path.resolve()),
+            sha256=sha,
+            size_bytes=path.stat().st_size,
+            robot=meta["robot"],
+            has_lidar=meta["has_lidar"],
+            synthetic=meta["synthetic"],
+            duration_s=meta["duration_s"],
+            t0_ns=t0,
+            n_odom=meta["n_odom"],
+            n_scans=meta["n_scans"],
+            arrays_dir=str(rel_dir),
+            params_hash=params_hash,
+            ingest_params=params,
+            tags=tags,
+            warnings=list(meta.get("warnings", [])),
+            history_s=sp.history_s,
+            goal_distance_m=sp.goal_distance_m,
+            stride_s=sp.stride_s,
+        )
+        session.add(bag)
+        session.flush()
+        for s in situations:
+            session.add(
+                BagLabel(bag_id=bag.id, label=s.label, t_start_s=s.t_start_s, t_end_s=s.t_end_s)
+            )
+        t_ns = arrays.odom_t_ns
+        rows: list[Scenario] = []
+        for idx in indices:
+            sc = build_scenario(
+                arrays, idx.odom_index, idx.goal_index, history_s=sp.history_s, with_scans=False
+            )
+            t_s = (int(t_ns[idx.odom_index]) - t0) * 1e-9
+            t_goal_s = (int(t_ns[idx.goal_index]) - t0) * 1e-9
+            # A situation labels the scenarios whose demonstration overlaps it in time.
+            sit_labels = sorted(
+                {s.label for s in situations if s.t_start_s <= t_goal_s and s.t_end_s >= t_s}
+            )
+            rows.append(
+                Scenario(
+                    bag_id=bag.id,
+                    k=idx.k,
+                    t_s=t_s,
+                    t_ns=int(t_ns[idx.odom_index]),
+                    odom_index=idx.odom_index,
+                    goal_index=idx.goal_index,
+                    x_odom=float(sc.pose_odom[0]),
+                    y_odom=float(sc.pose_odom[1]),
+                    yaw_odom=float(sc.pose_odom[2]),
+                    goal_x_odom=float(sc.goal_odom[0]),
+                    goal_y_odom=float(sc.goal_odom[1]),
+                    goal_x_robot=float(sc.goal_robot[0]),
+                    goal_y_robot=float(sc.goal_robot[1]),
+                    demo_length_m=path_length_m(sc.demo_robot),
+                    labels=sorted(set(tags)) + [x for x in sit_labels if x not in set(tags)],
+                )
+            )
+        session.add_all(rows)
+        session.flush()
+        tag_set = set(tags)
+        for row in rows:
+            for lab in row.labels:
+                src = "tag" if lab in tag_set else "situation"
+                session.add(ScenarioLabel(scenario_id=row.id, label=lab, source=src))
+        session.commit()
+        assert bag.id is not None
+        return bag.id, len(rows)
+
+
+def ingest_paths(
+    paths: Sequence[Path],
+    dataset: str,
+    *,
+    engine: Engine,
+    home: Path,
+    opts: IngestOptions | None = None,
+    progress: ProgressFn | None = None,
+) -> list[IngestOutcome]:
+    """Ingest every bag found in ``paths``; one bad bag never stops the others."""
+    opts = opts or IngestOptions()
+    try:
+        topic_map = load_topic_map(opts.topic_map_path)
+    except ValueError as exc:
+        return [IngestOutcome(Path(p), "failed", str(exc)) for p in paths]
+    bags = find_bags([Path(p) for p in paths])
+    return [
+        ingest_bag(
+            b,
+            dataset,
+            engine=engine,
+            arrays_root=home / "arrays",
+            home=home,
+            opts=opts,
+            topic_map=topic_map,
+            progress=progress,
+        )
+        for b in bags
+    ]

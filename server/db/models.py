@@ -1,0 +1,128 @@
+"""SQLModel tables: datasets, bags, situation labels, scenarios, planner configs and scores."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import JSON, BigInteger, Column, Index, UniqueConstraint
+from sqlmodel import Field, SQLModel
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+class Dataset(SQLModel, table=True):
+    """A named collection of ingested bags (e.g. ``demo-campus``, ``scand``)."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    name: str = Field(index=True, unique=True)
+    created_at: datetime = Field(default_factory=_now)
+
+
+class Bag(SQLModel, table=True):
+    """One ingested ROS1 bag; its arrays live in ``arrays_dir`` (relative to SIDEWALK_HOME)."""
+
+    __table_args__ = (UniqueConstraint("dataset_id", "sha256", "params_hash"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    dataset_id: int = Field(foreign_key="dataset.id", index=True, ondelete="CASCADE")
+    file_name: str
+    source_path: str
+    sha256: str = Field(index=True)
+    size_bytes: int = Field(sa_column=Column(BigInteger, nullable=False))
+    robot: str  # "jackal" | "spot"
+    has_lidar: bool
+    synthetic: bool
+    duration_s: float
+    # First odometry stamp; every "t" in Sidewalk is seconds since this.
+    t0_ns: int = Field(sa_column=Column(BigInteger, nullable=False))
+    n_odom: int
+    n_scans: int
+    arrays_dir: str
+    params_hash: str
+    ingest_params: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
+    tags: list[str] = Field(default_factory=list, sa_column=Column(JSON, nullable=False))
+    warnings: list[str] = Field(default_factory=list, sa_column=Column(JSON, nullable=False))
+    # Scenario parameters are part of ingest_params too; kept as columns for queries.
+    history_s: float
+    goal_distance_m: float
+    stride_s: float
+    created_at: datetime = Field(default_factory=_now)
+
+
+class BagLabel(SQLModel, table=True):
+    """A labelled time range of a bag (situation in progress), from the sidecar CSV."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    bag_id: int = Field(foreign_key="bag.id", index=True, ondelete="CASCADE")
+    label: str
+    t_start_s: float
+    t_end_s: float
+
+
+class Scenario(SQLModel, table=True):
+    """S_t: the 2 s of observations before t, the 10 m goal and the demonstration (by index)."""
+
+    __table_args__ = (UniqueConstraint("bag_id", "k"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    bag_id: int = Field(foreign_key="bag.id", index=True, ondelete="CASCADE")
+    k: int  # ordinal within the bag
+    t_s: float  # seconds since the bag's first odometry stamp
+    t_ns: int = Field(sa_column=Column(BigInteger, nullable=False))  # odometry stamp of P_t
+    odom_index: int  # index of P_t in the bag's odometry arrays
+    goal_index: int  # index of P_tg (the demonstration is odom_index..goal_index inclusive)
+    x_odom: float
+    y_odom: float
+    yaw_odom: float
+    goal_x_odom: float
+    goal_y_odom: float
+    goal_x_robot: float
+    goal_y_robot: float
+    demo_length_m: float
+    labels: list[str] = Field(default_factory=list, sa_column=Column(JSON, nullable=False))
+
+
+class ScenarioLabel(SQLModel, table=True):
+    """Label index for filtering scenarios: a SCAND bag tag or a situation covering t."""
+
+    __table_args__ = (
+        UniqueConstraint("scenario_id", "label"),
+        Index("ix_scenariolabel_label", "label"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    scenario_id: int = Field(foreign_key="scenario.id", index=True, ondelete="CASCADE")
+    label: str
+    source: str  # "tag" (per bag, SCAND-style) | "situation" (time range, sidecar)
+
+
+class PlannerConfig(SQLModel, table=True):
+    """A planner with one parameterisation; results point here so configs are never lost."""
+
+    __table_args__ = (UniqueConstraint("planner", "config_hash"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    planner: str = Field(index=True)
+    config_hash: str
+    config: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
+    created_at: datetime = Field(default_factory=_now)
+
+
+class Score(SQLModel, table=True):
+    """One planner config's result on one scenario."""
+
+    __table_args__ = (UniqueConstraint("scenario_id", "planner_config_id"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    scenario_id: int = Field(foreign_key="scenario.id", index=True, ondelete="CASCADE")
+    planner_config_id: int = Field(foreign_key="plannerconfig.id", index=True, ondelete="CASCADE")
+    hausdorff: float
+    frechet: float | None = None
+    ade: float | None = None
+    fde: float | None = None
+    duration_s: float
+    n_path: int
+    created_at: datetime = Field(default_factory=_now)

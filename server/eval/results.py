@@ -1,0 +1,89 @@
+"""Reading stored scores back: per-scenario tables and the summary the CLI prints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sqlalchemy.engine import Engine
+from sqlmodel import Session, select
+
+from server.db.models import Bag, Dataset, PlannerConfig, Scenario, Score
+from server.eval.compliance import ComplianceSummary, breakdown, summarise
+
+
+@dataclass(frozen=True)
+class ScoreRow:
+    """One stored score with what it needs for grouping."""
+
+    scenario_id: int
+    bag: str
+    synthetic: bool
+    t_s: float
+    labels: tuple[str, ...]
+    planner: str
+    planner_config_id: int
+    hausdorff: float
+
+
+def load_scores(
+    engine: Engine, dataset: str, planner_config_ids: list[int] | None = None
+) -> list[ScoreRow]:
+    """All scores of a dataset (optionally only some planner configs), in scenario order."""
+    with Session(engine) as session:
+        q = (
+            select(
+                Score.scenario_id,
+                Bag.file_name,
+                Bag.synthetic,
+                Scenario.t_s,
+                Scenario.labels,
+                PlannerConfig.planner,
+                Score.planner_config_id,
+                Score.hausdorff,
+            )
+            .join(Scenario, Score.scenario_id == Scenario.id)
+            .join(Bag, Scenario.bag_id == Bag.id)
+            .join(Dataset, Bag.dataset_id == Dataset.id)
+            .join(PlannerConfig, Score.planner_config_id == PlannerConfig.id)
+            .where(Dataset.name == dataset)
+            .order_by(Bag.id, Scenario.k)
+        )
+        if planner_config_ids is not None:
+            q = q.where(Score.planner_config_id.in_(planner_config_ids))  # type: ignore[union-attr]
+        return [
+            ScoreRow(sid, bag, bool(syn), t, tuple(labels or ()), p, pcid, h)
+            for sid, bag, syn, t, labels, p, pcid, h in session.exec(q).all()
+        ]
+
+
+@dataclass(frozen=True)
+class SummaryTable:
+    """Per-bag and per-label compliance of one planner config."""
+
+    planner: str
+    planner_config_id: int
+    synthetic: bool
+    per_bag: dict[str, ComplianceSummary]
+    per_label: dict[str, ComplianceSummary]
+    total: ComplianceSummary
+
+
+def summary_table(
+    rows: list[ScoreRow], planner_config_id: int, *, eps: float = 1.0, deviation: float = 3.0
+) -> SummaryTable:
+    """Group one planner config's scores by bag and by label."""
+    mine = [r for r in rows if r.planner_config_id == planner_config_id]
+    bags: dict[str, list[float]] = {}
+    for r in mine:
+        bags.setdefault(r.bag, []).append(r.hausdorff)
+    per_bag = {b: summarise(v, eps=eps, deviation=deviation) for b, v in bags.items()}
+    per_label = breakdown([r.hausdorff for r in mine], [r.labels for r in mine])
+    planner = mine[0].planner if mine else "?"
+    return SummaryTable(
+        planner,
+        planner_config_id,
+        any(r.synthetic for r in mine),
+        per_bag,
+        dict(sorted(per_label.items())),
+        summarise([r.hausdorff for r in mine], eps=eps, deviation=deviation),
+    )
