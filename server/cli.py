@@ -10,6 +10,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -38,7 +39,8 @@ err = Console(stderr=True)  # progress, warnings, errors
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
-    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    err.print("[bold red]error:[/] ", end="")
+    err.print(message, markup=False, highlight=False, soft_wrap=True)
     return typer.Exit(code)
 
 
@@ -232,7 +234,7 @@ def ingest(
         raise _fail(f"--robot must be one of {', '.join(tmap.robots)} (got '{robot}')")
     for p in paths:
         if not p.exists():
-            err.print(f"[red]failed[/] {p}: no such file or folder", highlight=False)
+            err.print(f"[red]failed[/] {escape(str(p))}: no such file or folder", highlight=False, soft_wrap=True)
     bag_files = find_bags([p for p in paths if p.exists()])
     missing = [p for p in paths if not p.exists()]
     if not bag_files and not missing:
@@ -256,9 +258,9 @@ def ingest(
             prog.update(task, completed=1000)
             outcomes.append(o)
             if o.status == "failed":
-                err.print(f"[red]failed[/] {o.message}", highlight=False)
+                err.print(f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True)
             for w in o.warnings:
-                err.print(f"[yellow]warning[/] {bag}: {w}", highlight=False)
+                err.print(f"[yellow]warning[/] {escape(f'{bag}: {w}')}", highlight=False, soft_wrap=True)
     if as_json:
         for o in outcomes:
             _print_json(
@@ -279,7 +281,7 @@ def ingest(
     else:
         table = Table(title=f"ingest → dataset '{dataset}'")
         for c in ("bag", "status", "robot", "scenarios", "note"):
-            table.add_column(c)
+            table.add_column(c, overflow="fold")
         for o in outcomes:
             table.add_row(
                 o.path.name,
@@ -410,7 +412,7 @@ def print_summary(tables: list[Any], dataset: str) -> None:
         syn = " — SYNTHETIC data" if t.synthetic else ""
         table = Table(title=f"{t.planner} on '{dataset}'{syn}")
         for c in ("bag", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
-            table.add_column(c, justify="right" if c != "bag" else "left")
+            table.add_column(c, justify="right" if c != "bag" else "left", overflow="fold")
         for b, s in t.per_bag.items():
             table.add_row(b, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
         s = t.total
@@ -425,7 +427,7 @@ def print_summary(tables: list[Any], dataset: str) -> None:
         if t.per_label:
             lt = Table(title=f"{t.planner} per tag / situation{syn}")
             for c in ("label", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
-                lt.add_column(c, justify="right" if c != "label" else "left")
+                lt.add_column(c, justify="right" if c != "label" else "left", overflow="fold")
             for lab, s in t.per_label.items():
                 lt.add_row(lab, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
             out.print(lt)

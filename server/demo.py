@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 # (family, robot, bags, seed, first bag id): 3 Jackal and 3 Spot campus bags, 2 lab bags.
 DEMO_PLAN = (
@@ -76,7 +77,7 @@ def demo(
                 )
                 if o.status == "failed":
                     failed = True
-                    cli.err.print(f"[red]failed[/] {o.message}", highlight=False)
+                    cli.err.print(f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True)
                 prog.advance(task)
         specs = [PlannerSpec(p.strip()) for p in planners.split(",") if p.strip()]
         with cli._progress() as prog:

@@ -180,3 +180,19 @@ def test_many_errors_name_the_path() -> None:
         hausdorff_many(bad, good)
     with pytest.raises(ValueError, match=r"^paths_b must hold \(N, 2\) paths"):
         hausdorff_many(np.zeros((2, 3, 2)), np.zeros((2, 3, 3)))
+
+
+def test_many_chunking_keeps_order_and_global_indices(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(hmod, "_CHUNK_PAIRS", 3)
+    pairs = list(random_shapes(12, 20))
+    pa, pb = [a for a, _ in pairs], [b for _, b in pairs]
+    np.testing.assert_allclose(
+        hausdorff_many(pa, pb), [reference(a, b) for a, b in pairs], rtol=0, atol=1e-12
+    )
+    pb[13] = np.array([[0.0, np.inf]])
+    with pytest.raises(ValueError, match=r"^paths_b\[13\] contains non-finite.*row 0"):
+        hausdorff_many(pa, pb)
+    block = np.zeros((9, 4, 2))
+    block[7, 2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"^paths_a\[7\] contains non-finite.*row 2"):
+        hausdorff_many(block, np.zeros((9, 4, 2)))

@@ -1,0 +1,90 @@
+"""PointCloud2 decoding from the message's own layout description."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from server.data.pointcloud import PointCloudError, decode_xyzi
+from tests.utils.bags import TS, XYZIRT, pointcloud, wall_cloud
+
+
+def roundtrip(msg):  # noqa: ANN001, ANN201
+    """Serialise and deserialise as a reader would see the message."""
+    raw = TS.serialize_ros1(msg, "sensor_msgs/msg/PointCloud2")
+    return TS.deserialize_ros1(raw, "sensor_msgs/msg/PointCloud2")
+
+
+def expected(pts: np.ndarray) -> np.ndarray:
+    inten = pts["intensity"] if "intensity" in pts.dtype.names else np.zeros(len(pts))
+    return np.column_stack([pts["x"], pts["y"], pts["z"], inten]).astype(np.float32)
+
+
+def test_velodyne_layout() -> None:
+    pts = wall_cloud(50)
+    got = decode_xyzi(roundtrip(pointcloud(0, pts)))
+    np.testing.assert_array_equal(got, expected(pts))
+
+
+def test_reordered_fields_padding_and_extras() -> None:
+    dt = np.dtype({"names": ["ring", "intensity", "time", "z", "y", "x", "label"],
+                   "formats": ["<u2", "<f4", "<f8", "<f4", "<f4", "<f4", "<u1"],
+                   "offsets": [0, 4, 8, 20, 24, 32, 40], "itemsize": 48})
+    pts = wall_cloud(40, dtype=dt)
+    pts["ring"] = 7
+    got = decode_xyzi(roundtrip(pointcloud(0, pts)))
+    np.testing.assert_array_equal(got, expected(pts))
+
+
+def test_big_endian() -> None:
+    dt = np.dtype({"names": ["x", "y", "z", "intensity"], "formats": [">f4", ">f4", ">f4", ">f4"],
+                   "offsets": [0, 4, 8, 16], "itemsize": 32})
+    pts = wall_cloud(33, dtype=dt)
+    msg = roundtrip(pointcloud(0, pts))
+    assert msg.is_bigendian
+    np.testing.assert_allclose(decode_xyzi(msg), expected(pts))
+
+
+def test_float64_xyz_without_intensity() -> None:
+    dt = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
+    pts = np.zeros(5, dtype=dt)
+    pts["x"] = [1, 2, 3, 4, 5]
+    got = decode_xyzi(roundtrip(pointcloud(0, pts)))
+    np.testing.assert_array_equal(got[:, 0], [1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(got[:, 3], 0.0)
+
+
+def test_row_step_padding_in_organised_cloud() -> None:
+    pts = wall_cloud(24)
+    msg = roundtrip(pointcloud(0, pts, row_pad=10, height=4))
+    assert msg.row_step == 6 * 22 + 10
+    np.testing.assert_array_equal(decode_xyzi(msg), expected(pts))
+
+
+def test_nans_dropped() -> None:
+    pts = wall_cloud(10)
+    pts["x"][[2, 5]] = np.nan
+    pts["z"][7] = np.inf
+    got = decode_xyzi(roundtrip(pointcloud(0, pts)))
+    assert got.shape == (7, 4)
+    assert np.isfinite(got).all()
+
+
+def test_missing_axis_is_an_error() -> None:
+    dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("intensity", "<f4")])
+    with pytest.raises(PointCloudError, match="no 'z' field"):
+        decode_xyzi(roundtrip(pointcloud(0, np.zeros(3, dtype=dt))))
+
+
+def test_truncated_payload_is_an_error() -> None:
+    msg = pointcloud(0, wall_cloud(10))
+    msg.data = msg.data[:-5]
+    with pytest.raises(PointCloudError, match="bytes"):
+        decode_xyzi(msg)
+
+
+def test_field_outside_point_step_is_an_error() -> None:
+    msg = pointcloud(0, wall_cloud(4, dtype=XYZIRT))
+    msg.fields[0].offset = 20
+    with pytest.raises(PointCloudError, match="does not fit"):
+        decode_xyzi(msg)

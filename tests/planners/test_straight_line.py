@@ -1,0 +1,50 @@
+"""The straight-line baseline and the planner registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from server.planners.base import config_hash
+from server.planners.registry import PlannerError, available_planners, make_planner, parse_set
+from server.planners.straight_line import StraightLineConfig, straight_line
+
+
+def test_straight_line_spacing_and_ends() -> None:
+    path = straight_line(np.array([3.0, 4.0]), 0.05)
+    np.testing.assert_allclose(path[0], [0, 0])
+    np.testing.assert_allclose(path[-1], [3, 4])
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert steps.max() <= 0.05 + 1e-12
+    assert len(path) == 101
+
+
+def test_registered_through_entry_points() -> None:
+    assert "straight_line" in available_planners()
+    p = make_planner("straight_line", {"spacing_m": "0.1"})
+    assert p.config == StraightLineConfig(spacing_m=0.1)
+
+
+def test_bad_parameters_are_explained() -> None:
+    with pytest.raises(PlannerError, match="unknown planner 'nope'.*straight_line"):
+        make_planner("nope")
+    with pytest.raises(PlannerError, match="no parameter.*spacing"):
+        make_planner("straight_line", {"spacing": "1"})
+    with pytest.raises(PlannerError, match="spacing_m must be > 0"):
+        make_planner("straight_line", {"spacing_m": "-1"})
+    with pytest.raises(PlannerError, match="cannot read 'abc'"):
+        make_planner("straight_line", {"spacing_m": "abc"})
+    with pytest.raises(PlannerError, match="key=value"):
+        parse_set(["spacing_m"])
+
+
+def test_config_file(tmp_path) -> None:  # noqa: ANN001
+    f = tmp_path / "p.yaml"
+    f.write_text("straight_line:\n  spacing_m: 0.2\n")
+    assert make_planner("straight_line", config_file=f).config.spacing_m == 0.2
+
+
+def test_config_hash_tracks_parameters() -> None:
+    a = config_hash("straight_line", StraightLineConfig())
+    assert a == config_hash("straight_line", StraightLineConfig(spacing_m=0.05))
+    assert a != config_hash("straight_line", StraightLineConfig(spacing_m=0.1))

@@ -1,0 +1,1 @@
+"""Test helpers: bag writers for hand-made fixtures."""
