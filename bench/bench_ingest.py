@@ -94,6 +94,7 @@ def main() -> None:
     ap.add_argument("--bag", type=Path, default=None, help="use this bag instead of generating one")
     args = ap.parse_args()
     bag = args.bag or big_bag(args.gb)
+    OUT.mkdir(parents=True, exist_ok=True)
     size_mb = bag.stat().st_size / 1e6
     from server.data.topic_map import load_topic_map
 

@@ -6,8 +6,9 @@ One folder per ingested bag under ``SIDEWALK_HOME/arrays``::
     odom_t_ns.npy      int64 (N,)       odometry stamps
     odom.npy           float64 (N, 5)   x, y, yaw (odom frame; m, rad), v (m/s), omega (rad/s)
     scan_t_ns.npy      int64 (S,)       LiDAR scan stamps
-    scan_offsets.npy   int64 (S + 1,)   row ranges of each scan in points.f32
-    points.f32         float32 (P, 4)   x, y, z, intensity in base_link (raw, memory-mapped)
+    scan_offsets.npy   int64 (S + 1,)   row ranges of each scan in points.i16
+    points.i16         int16 (P, 4)     x, y, z in centimetres in base_link, intensity (0-255);
+                                        raw little-endian, memory-mapped
     joy_t_ns.npy, joy_axes.npy (K, A) float32 NaN-padded, joy_buttons.npy (K, B) int32
     camera_<i>_t_ns.npy            stamps of camera topic i (meta.json names the topics)
     people_t_ns.npy, people_offsets.npy, people.npy float32 (Q, 5) id, x, y, vx, vy (odom)
@@ -29,6 +30,33 @@ from typing import Any, BinaryIO
 import numpy as np
 
 POINT_COLUMNS = 4  # x, y, z, intensity
+POINTS_FILE = "points.i16"
+# Centimetres in int16: half the bytes of float32, finer than a VLP-16's +-3 cm accuracy, and
+# +-327 m of range (a VLP-16 reaches 100 m). Points beyond are dropped at ingest.
+POINT_SCALE_M = 0.01
+POINT_LIMIT_M = 327.0
+
+
+def transform_quantize(xyzi: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(n, 4) float32 sensor-frame points -> (m, 4) int16 base_link centimetres + intensity.
+
+    Rotates and translates column by column (contiguous, no (n, 3) temporaries), drops points
+    beyond POINT_LIMIT_M, rounds to centimetres.
+    """
+    n = xyzi.shape[0]
+    cols = [np.ascontiguousarray(xyzi[:, c]) for c in range(3)]
+    out = np.empty((n, POINT_COLUMNS), dtype="<i2")
+    keep: np.ndarray | None = None
+    for r in range(3):
+        v = R[r, 0] * cols[0] + R[r, 1] * cols[1] + R[r, 2] * cols[2] + t[r]
+        if np.abs(v).max(initial=0.0) >= POINT_LIMIT_M:
+            inside = np.abs(v) < POINT_LIMIT_M
+            keep = inside if keep is None else keep & inside
+        v *= np.float32(1.0 / POINT_SCALE_M)
+        np.rint(v, out=v)
+        out[:, r] = v
+    np.clip(xyzi[:, 3], 0, 32767, out=out[:, 3], casting="unsafe")
+    return out if keep is None else out[keep]
 
 
 class BagArraysError(RuntimeError):
@@ -57,13 +85,16 @@ class BagArraysWriter:
 
     def __post_init__(self) -> None:
         self.tmp_dir.mkdir(parents=True, exist_ok=False)
-        self._points = (self.tmp_dir / "points.f32").open("wb")
+        self._points = (self.tmp_dir / POINTS_FILE).open("wb")
 
-    def add_scan(self, t_ns: int, xyzi_base: np.ndarray) -> None:
-        """Append one scan's (n, 4) points in base_link."""
+    def add_scan(self, t_ns: int, xyzi_sensor: np.ndarray, T_base_sensor: np.ndarray) -> None:
+        """Append one scan given in the sensor frame: (n, 4) x, y, z (m), intensity."""
         assert self._points is not None
-        self._points.write(np.ascontiguousarray(xyzi_base, dtype=np.float32).tobytes())
-        self.n_points += int(xyzi_base.shape[0])
+        R = np.ascontiguousarray(T_base_sensor[:3, :3], dtype=np.float32)
+        t = np.ascontiguousarray(T_base_sensor[:3, 3], dtype=np.float32)
+        q = transform_quantize(np.ascontiguousarray(xyzi_sensor, dtype=np.float32), R, t)
+        self._points.write(q.data)
+        self.n_points += int(q.shape[0])
         self.scan_t_ns.append(t_ns)
         self.scan_offsets.append(self.n_points)
 
@@ -181,16 +212,16 @@ class BagArrays:
         return np.asarray(self._load("scan_offsets.npy"))
 
     @cached_property
-    def points(self) -> np.ndarray:
-        """(P, 4) memory map of all scans' points in base_link."""
+    def points_raw(self) -> np.ndarray:
+        """(P, 4) int16 memory map of all scans' points (centimetres, intensity)."""
         n = int(self.meta["n_points"])
-        path = self.folder / "points.f32"
+        path = self.folder / POINTS_FILE
         if n == 0:
-            return np.zeros((0, POINT_COLUMNS), dtype=np.float32)
-        if not path.is_file() or path.stat().st_size != n * POINT_COLUMNS * 4:
+            return np.zeros((0, POINT_COLUMNS), dtype="<i2")
+        if not path.is_file() or path.stat().st_size != n * POINT_COLUMNS * 2:
             msg = f"{path}: size does not match meta.json ({n} points); re-ingest the bag"
             raise BagArraysError(msg)
-        return np.memmap(path, dtype=np.float32, mode="r", shape=(n, POINT_COLUMNS))
+        return np.memmap(path, dtype="<i2", mode="r", shape=(n, POINT_COLUMNS))
 
     def scan_indices(self, t_start_ns: int, t_end_ns: int) -> range:
         """Scans with ``t_start_ns < t <= t_end_ns``."""
@@ -199,8 +230,11 @@ class BagArrays:
         return range(lo, hi)
 
     def scan_points(self, i: int) -> np.ndarray:
-        """(n, 4) points of scan ``i`` in base_link (a copy, safe to modify)."""
-        return np.array(self.points[self.scan_offsets[i] : self.scan_offsets[i + 1]])
+        """(n, 4) float32 x, y, z (m) in base_link and intensity of scan ``i`` (a fresh array)."""
+        raw = self.points_raw[self.scan_offsets[i] : self.scan_offsets[i + 1]]
+        out = raw.astype(np.float32)
+        out[:, :3] *= np.float32(POINT_SCALE_M)
+        return out
 
     def camera_t_ns(self, topic: str) -> np.ndarray:
         """Stamps of one camera topic (its message index is the position in this array)."""

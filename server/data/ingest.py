@@ -13,7 +13,9 @@ import hashlib
 import json
 import logging
 import os
+import uuid
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -273,10 +275,7 @@ def _read_bag(
                     if bad_clouds == 1:
                         warnings.append(f"{lidar_topic}: skipped undecodable cloud(s): {exc}")
                     continue
-                T = T_base_lidar[frame]
-                xyz = xyzi[:, :3].astype(np.float64) @ T[:3, :3].T + T[:3, 3]
-                xyzi[:, :3] = xyz
-                writer.add_scan(_stamp_ns(msg, t_bag), xyzi)
+                writer.add_scan(_stamp_ns(msg, t_bag), xyzi, T_base_lidar[frame])
             elif cid in joy_ids:
                 writer.add_joy(_stamp_ns(msg, t_bag), np.asarray(msg.axes), np.asarray(msg.buttons))
             elif cid in people_ids:
@@ -337,33 +336,31 @@ def ingest_bag(
         if path.stat().st_size == 0:
             raise IngestError(f"{path}: file is empty")
         tags, situations = _sidecar_labels(path, opts)
-        sha = sha256_file(path)
         params = opts.params(topic_map)
         params_hash = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()
-        with Session(engine) as session:
-            existing = session.exec(
-                select(Bag)
-                .join(Dataset)
-                .where(Dataset.name == dataset, Bag.sha256 == sha, Bag.params_hash == params_hash)
-            ).first()
-            if existing is not None and (home / existing.arrays_dir / "meta.json").is_file():
-                return IngestOutcome(
-                    path,
-                    "skipped",
-                    "unchanged (same SHA-256 and parameters)",
-                    bag_id=existing.id,
-                    robot=existing.robot,
-                )
-        rel_dir = Path("arrays") / f"{sha[:16]}-{params_hash[:8]}"
-        final_dir = home / rel_dir
-        reused = (final_dir / "meta.json").is_file()
-        if reused:
-            meta = json.loads((final_dir / "meta.json").read_text())
-        else:
+        size = path.stat().st_size
+        # Hash in a thread while the bag streams (hashlib releases the GIL): identity for free.
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            sha_future = pool.submit(sha256_file, path)
+            with Session(engine) as session:
+                same_size = session.exec(
+                    select(Bag.id)
+                    .join(Dataset)
+                    .where(
+                        Dataset.name == dataset,
+                        Bag.size_bytes == size,
+                        Bag.params_hash == params_hash,
+                    )
+                ).first()
+            if same_size is not None:  # maybe unchanged: settle it before reading anything
+                skipped = _unchanged(engine, home, path, dataset, sha_future.result(), params_hash)
+                if skipped is not None:
+                    return skipped
             arrays_root.mkdir(parents=True, exist_ok=True)
-            writer = BagArraysWriter(arrays_root / f".tmp-{sha[:16]}-{os.getpid()}-{id(path)}")
+            writer = BagArraysWriter(arrays_root / f".tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}")
             try:
                 meta = _read_bag(path, writer, topic_map, opts, progress)
+                sha = sha_future.result()
                 t0 = int(min(writer.odom_t_ns))
                 meta.update(
                     t0_ns=t0,
@@ -375,8 +372,19 @@ def ingest_bag(
                     n_scans=len(writer.scan_t_ns),
                     duration_s=(max(writer.odom_t_ns) - t0) * 1e-9,
                 )
-                writer.finish(meta)
-                writer.commit(final_dir)
+                skipped = _unchanged(engine, home, path, dataset, sha, params_hash)
+                if skipped is not None:
+                    writer.abort()
+                    return skipped
+                rel_dir = Path("arrays") / f"{sha[:16]}-{params_hash[:8]}"
+                final_dir = home / rel_dir
+                reused = (final_dir / "meta.json").is_file()  # same bag in another dataset
+                if reused:
+                    writer.abort()
+                    meta = json.loads((final_dir / "meta.json").read_text())
+                else:
+                    writer.finish(meta)
+                    writer.commit(final_dir)
             except BaseException:
                 writer.abort()
                 raise
@@ -424,6 +432,27 @@ def ingest_bag(
         )
 
 
+def _unchanged(
+    engine: Engine, home: Path, path: Path, dataset: str, sha: str, params_hash: str
+) -> IngestOutcome | None:
+    """The "skipped" outcome when this exact bag was already ingested with these parameters."""
+    with Session(engine) as session:
+        existing = session.exec(
+            select(Bag)
+            .join(Dataset)
+            .where(Dataset.name == dataset, Bag.sha256 == sha, Bag.params_hash == params_hash)
+        ).first()
+    if existing is None or not (home / existing.arrays_dir / "meta.json").is_file():
+        return None
+    return IngestOutcome(
+        path,
+        "skipped",
+        "unchanged (same SHA-256 and parameters)",
+        bag_id=existing.id,
+        robot=existing.robot,
+    )
+
+
 def _store(
     arrays: BagArrays,
     path: Path,
@@ -443,6 +472,14 @@ def _store(
     t0 = int(meta["t0_ns"])
     with Session(engine) as session:
         ds = _get_or_create_dataset(session, dataset)
+        # A row whose arrays were deleted is stale: replace it (its scenarios cascade away).
+        for stale in session.exec(
+            select(Bag).where(
+                Bag.dataset_id == ds.id, Bag.sha256 == sha, Bag.params_hash == params_hash
+            )
+        ).all():
+            session.delete(stale)
+        session.flush()
         bag = Bag(
             dataset_id=ds.id,
             file_name=path.name,

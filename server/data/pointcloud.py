@@ -101,5 +101,6 @@ def decode_xyzi(msg: Any) -> np.ndarray:
     out[:, 1] = pts["y"]
     out[:, 2] = pts["z"]
     out[:, 3] = pts["intensity"] if "intensity" in names else 0.0
-    finite = np.isfinite(out[:, :3]).all(axis=1)
+    # One pass: x + y + z is finite exactly when all three are.
+    finite = np.isfinite(out[:, 0] + out[:, 1] + out[:, 2])
     return out if finite.all() else out[finite]

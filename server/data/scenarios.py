@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from server.data.bag_arrays import BagArrays
 from server.data.frames import interpolate_poses, poses_to_robot_frame, to_robot_frame
@@ -36,20 +35,31 @@ class ScenarioParams:
                 raise ValueError(msg)
 
 
-@njit(cache=True)
-def _first_far_index(xy: np.ndarray, starts: np.ndarray, dist_m: float) -> np.ndarray:
-    """For each start i: the first j > i with ||xy[j] - xy[i]|| >= dist_m, else -1."""
+def _first_far_index(
+    xy: np.ndarray, starts: np.ndarray, dist_m: float, window: int = 512, batch: int = 256
+) -> np.ndarray:
+    """For each start i: the first j > i with ||xy[j] - xy[i]|| >= dist_m, else -1.
+
+    Vectorised over blocks of ``batch`` starts x ``window`` candidate poses; a start whose
+    window holds no such pose looks at the next window.
+    """
+    n = xy.shape[0]
     out = np.full(starts.shape[0], -1, dtype=np.int64)
     d2 = dist_m * dist_m
-    n = xy.shape[0]
-    for k in range(starts.shape[0]):
-        i = starts[k]
-        x0, y0 = xy[i, 0], xy[i, 1]
-        for j in range(i + 1, n):
-            dx, dy = xy[j, 0] - x0, xy[j, 1] - y0
-            if dx * dx + dy * dy >= d2:
-                out[k] = j
-                break
+    offsets = np.arange(window)
+    for b0 in range(0, starts.shape[0], batch):
+        pending = np.arange(b0, min(b0 + batch, starts.shape[0]))
+        lo = starts[pending] + 1
+        while pending.size:
+            idx = lo[:, None] + offsets[None, :]
+            valid = idx < n
+            d = ((xy[np.minimum(idx, n - 1)] - xy[starts[pending]][:, None, :]) ** 2).sum(axis=-1)
+            hit = (d >= d2) & valid
+            found = hit.any(axis=1)
+            first = hit.argmax(axis=1)
+            out[pending[found]] = idx[found, first[found]]
+            more = ~found & (idx[:, -1] < n - 1)
+            pending, lo = pending[more], lo[more] + window
     return out
 
 

@@ -22,9 +22,12 @@ maximum. What makes it fast on paths:
 * both directions run in one kernel, the second one seeded with the first one's maximum,
   since only the larger of the two matters.
 
-Very large inputs (more than ``KDTREE_MIN_POINTS`` points in both paths) go through
-:class:`scipy.spatial.cKDTree` nearest-neighbour queries instead, which bound the worst case
-(e.g. many equidistant points, where no early break is possible). That route is exact too.
+Early break is typically near-linear on paths (about 1 ms for two 20,000-point paths,
+15x faster than :class:`scipy.spatial.cKDTree`), but its worst case is O(N*M), e.g. many
+equidistant points where no scan can stop early. So for large inputs (N * M above
+``KDTREE_MIN_PRODUCT``) :func:`hausdorff` runs it on a budget of ``EVALS_PER_POINT * (N + M)``
+distance evaluations and, when that runs out, switches to exact cKDTree nearest-neighbour
+queries. :func:`hausdorff_many` never switches.
 """
 
 from __future__ import annotations
@@ -36,10 +39,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["KDTREE_MIN_POINTS", "directed_hausdorff", "hausdorff", "hausdorff_many"]
+__all__ = [
+    "EVALS_PER_POINT",
+    "KDTREE_MIN_PRODUCT",
+    "directed_hausdorff",
+    "hausdorff",
+    "hausdorff_many",
+]
 
-#: Both paths need more points than this before the cKDTree route is used.
-KDTREE_MIN_POINTS = 5_000
+#: Above this N * M the early-break kernel runs on a budget and may hand over to cKDTree.
+KDTREE_MIN_PRODUCT = 5_000 * 5_000
+#: Budget, in point-distance evaluations per input point, before handing over to cKDTree.
+#: Building and querying the trees costs about this much (measured on 5k-20k point paths).
+EVALS_PER_POINT = 200
+_NO_BUDGET = 2**62
 
 _GOLDEN = 0.6180339887498949
 
@@ -102,17 +115,19 @@ def _bbox_lower_bound_sq(a: NDArray[np.float64], b: NDArray[np.float64]) -> floa
 
 
 @nb.njit(cache=True, nogil=True)
-def _directed_sq(a: NDArray[np.float64], b: NDArray[np.float64], cmax: float) -> float:
+def _directed_sq(a: NDArray[np.float64], b: NDArray[np.float64], cmax: float, budget: int) -> float:
     """Return max(cmax, h(a, b)**2) for (N, 2) and (M, 2) arrays, h being directed Hausdorff.
 
     ``cmax`` must be a lower bound of the final answer (the bbox bound, or the other
     direction's result), so that the result is exactly h(a, b)**2 or the undirected value.
+    Returns -1.0 once more than ``budget`` point distances have been evaluated.
     """
     n = a.shape[0]
     m = b.shape[0]
     stride_a = _golden_stride(n)
     stride_b = _golden_stride(m)
     last = 0  # index in b that ended the previous scan early
+    evals = 0
     i = 0
     for _ in range(n):
         ax = a[i, 0]
@@ -126,12 +141,14 @@ def _directed_sq(a: NDArray[np.float64], b: NDArray[np.float64], cmax: float) ->
             # similar paths point i of a lies near point i * (m - 1) / (n - 1) of b.
             j = (i * (m - 1)) // (n - 1) if n > 1 else m // 2
             broke = False
-            for _ in range(m):
+            scanned = m
+            for t in range(m):
                 dx = ax - b[j, 0]
                 dy = ay - b[j, 1]
                 d = dx * dx + dy * dy
                 if d < cmax:
                     broke = True
+                    scanned = t + 1
                     break
                 cmin = min(cmin, d)
                 j += stride_b
@@ -141,6 +158,9 @@ def _directed_sq(a: NDArray[np.float64], b: NDArray[np.float64], cmax: float) ->
                 last = j
             else:
                 cmax = max(cmax, cmin)
+            evals += scanned
+            if evals > budget:
+                return -1.0
         i += stride_a
         if i >= n:
             i -= n
@@ -148,27 +168,34 @@ def _directed_sq(a: NDArray[np.float64], b: NDArray[np.float64], cmax: float) ->
 
 
 @nb.njit(cache=True, nogil=True)
-def _hausdorff_sq(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+def _hausdorff_sq(a: NDArray[np.float64], b: NDArray[np.float64], budget: int) -> float:
+    """Squared undirected Hausdorff distance, or -1.0 if a direction exceeds ``budget``."""
     seed = max(_bbox_lower_bound_sq(a, b), _bbox_lower_bound_sq(b, a))
     # Longer path as the outer loop first: measured faster, its records seed the other pass.
-    if a.shape[0] >= b.shape[0]:
-        return _directed_sq(b, a, _directed_sq(a, b, seed))
-    return _directed_sq(a, b, _directed_sq(b, a, seed))
+    if a.shape[0] < b.shape[0]:
+        a, b = b, a
+    first = _directed_sq(a, b, seed, budget)
+    if first < 0.0:
+        return -1.0
+    return _directed_sq(b, a, first, budget)
 
 
 @nb.njit(cache=True, nogil=True)
-def _hausdorff_checked(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+def _hausdorff_checked(a: NDArray[np.float64], b: NDArray[np.float64], budget: int) -> float:
+    """Distance, NaN for non-finite input, or -1.0 when over ``budget``."""
     # Finite check inside the kernel: cheaper than two np.isfinite(...).all() calls.
     if _first_nonfinite_row(a) >= 0 or _first_nonfinite_row(b) >= 0:
         return np.nan
-    return np.sqrt(_hausdorff_sq(a, b))
+    d = _hausdorff_sq(a, b, budget)
+    return d if d < 0.0 else np.sqrt(d)
 
 
 @nb.njit(cache=True, nogil=True)
-def _directed_checked(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+def _directed_checked(a: NDArray[np.float64], b: NDArray[np.float64], budget: int) -> float:
     if _first_nonfinite_row(a) >= 0 or _first_nonfinite_row(b) >= 0:
         return np.nan
-    return np.sqrt(_directed_sq(a, b, _bbox_lower_bound_sq(a, b)))
+    d = _directed_sq(a, b, _bbox_lower_bound_sq(a, b), budget)
+    return d if d < 0.0 else np.sqrt(d)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -183,7 +210,7 @@ def _hausdorff_batch(
     for p in nb.prange(k):
         a = pts_a[off_a[p] : off_a[p + 1]]
         b = pts_b[off_b[p] : off_b[p + 1]]
-        out[p] = np.sqrt(_hausdorff_sq(a, b))
+        out[p] = np.sqrt(_hausdorff_sq(a, b, _NO_BUDGET))
     return out
 
 
@@ -212,8 +239,12 @@ def _raise_nonfinite(a: NDArray[np.float64], b: NDArray[np.float64]) -> None:
             raise ValueError(f"{name} contains non-finite values (NaN or inf), first at row {row}")
 
 
-def _use_kdtree(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
-    return min(a.shape[0], b.shape[0]) > KDTREE_MIN_POINTS
+def _budget(a: NDArray[np.float64], b: NDArray[np.float64]) -> int:
+    """Evaluation budget of the early-break kernel before falling back to cKDTree."""
+    n, m = a.shape[0], b.shape[0]
+    if n * m <= KDTREE_MIN_PRODUCT:
+        return _NO_BUDGET  # worst case O(N*M) is cheap: never worth building trees
+    return EVALS_PER_POINT * (n + m)
 
 
 def _directed_kdtree(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -243,12 +274,11 @@ def hausdorff(a: ArrayLike, b: ArrayLike) -> float:
     """
     a_arr = _as_path(a, "a")
     b_arr = _as_path(b, "b")
-    if _use_kdtree(a_arr, b_arr):
-        _raise_nonfinite(a_arr, b_arr)
-        return max(_directed_kdtree(a_arr, b_arr), _directed_kdtree(b_arr, a_arr))
-    d = _hausdorff_checked(a_arr, b_arr)
+    d = _hausdorff_checked(a_arr, b_arr, _budget(a_arr, b_arr))
     if d != d:  # NaN is the kernel's "non-finite input" signal
         _raise_nonfinite(a_arr, b_arr)
+    if d < 0.0:  # over budget: a worst case for early break, bounded by the trees
+        return max(_directed_kdtree(a_arr, b_arr), _directed_kdtree(b_arr, a_arr))
     return float(d)
 
 
@@ -261,12 +291,11 @@ def directed_hausdorff(a: ArrayLike, b: ArrayLike) -> float:
     """
     a_arr = _as_path(a, "a")
     b_arr = _as_path(b, "b")
-    if _use_kdtree(a_arr, b_arr):
-        _raise_nonfinite(a_arr, b_arr)
-        return _directed_kdtree(a_arr, b_arr)
-    d = _directed_checked(a_arr, b_arr)
+    d = _directed_checked(a_arr, b_arr, _budget(a_arr, b_arr))
     if d != d:
         _raise_nonfinite(a_arr, b_arr)
+    if d < 0.0:
+        return _directed_kdtree(a_arr, b_arr)
     return float(d)
 
 

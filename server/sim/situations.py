@@ -175,7 +175,8 @@ def plan_situations(
             f, name = nxt
             pre, post = EXTENT_M[name]
             # A feature close ahead wins over a mid-leg situation that would run into it.
-            if f.s_m - pre < s_cur + 40.0:
+            mid_pre, mid_post = EXTENT_M[deck[deck_k % len(deck)]]
+            if f.s_m - pre < s_cur + mid_pre + mid_post + 8.0:
                 s0 = max(s_cur, f.s_m - pre)
                 placed = SituationPlan(name, s0, f.s_m, f.s_m + post)
                 usable.remove(nxt)

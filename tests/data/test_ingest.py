@@ -15,7 +15,15 @@ from server.data.queries import load_scenario
 from server.data.scenarios import ScenarioParams
 from server.data.topic_map import Extrinsics
 from server.db.models import Bag, BagLabel, Scenario, ScenarioLabel
-from tests.utils.bags import BASE_NS, Msg, pointcloud, straight_drive, tf_message, wall_cloud, write_bag
+from tests.utils.bags import (
+    BASE_NS,
+    Msg,
+    pointcloud,
+    straight_drive,
+    tf_message,
+    wall_cloud,
+    write_bag,
+)
 
 
 def lidar_bag(path: Path, *, with_tf: bool = True, n_odom: int = 900) -> Path:
@@ -25,7 +33,11 @@ def lidar_bag(path: Path, *, with_tf: bool = True, n_odom: int = 900) -> Path:
         t = BASE_NS + k * 100_000_000
         msgs.append(Msg("/velodyne_points", t, pointcloud(t, wall_cloud(32))))
     if with_tf:
-        msgs.append(Msg("/tf_static", BASE_NS, tf_message(BASE_NS, "base_link", "velodyne", (0.5, 0.0, 0.4))))
+        msgs.append(
+            Msg(
+                "/tf_static", BASE_NS, tf_message(BASE_NS, "base_link", "velodyne", (0.5, 0.0, 0.4))
+            )
+        )
     return write_bag(path, msgs)
 
 
@@ -43,8 +55,12 @@ def test_lidar_bag_points_in_base_link(engine, home: Path, tmp_path: Path) -> No
     assert b.has_lidar and b.n_scans == 180 and b.n_odom == 900
     arrays = BagArrays(home / b.arrays_dir)
     pts = arrays.scan_points(0)
-    np.testing.assert_allclose(pts[:, 0], 3.5, atol=1e-5)  # wall at 3 m + 0.5 m lidar offset
-    np.testing.assert_allclose(pts[:, 2], wall_cloud(32)["z"] + 0.4, atol=1e-5)
+    np.testing.assert_allclose(
+        pts[:, 0], 3.5, atol=0.006
+    )  # stored in centimetres  # wall at 3 m + 0.5 m lidar offset
+    np.testing.assert_allclose(
+        pts[:, 2], wall_cloud(32)["z"] + 0.4, atol=0.006
+    )  # stored in centimetres
     assert arrays.meta["extrinsics"]["velodyne"]["source"] == "tf"
 
 
@@ -71,7 +87,9 @@ def test_default_extrinsics_when_no_tf(engine, home: Path, tmp_path: Path) -> No
     assert o.status == "ingested"
     assert any("robot default extrinsics" in w for w in o.warnings)
     pts = BagArrays(home / rows(engine, Bag)[0].arrays_dir).scan_points(0)
-    np.testing.assert_allclose(pts[:, 0], 3.22, atol=1e-5)  # robots.yaml: Jackal x = 0.22 m
+    np.testing.assert_allclose(
+        pts[:, 0], 3.22, atol=0.006
+    )  # stored in centimetres  # robots.yaml: Jackal x = 0.22 m
 
 
 def test_extrinsics_override(engine, home: Path, tmp_path: Path) -> None:
@@ -80,8 +98,10 @@ def test_extrinsics_override(engine, home: Path, tmp_path: Path) -> None:
     [o] = ingest_paths([bag], "t", engine=engine, home=home, opts=opts)
     pts = BagArrays(home / rows(engine, Bag)[0].arrays_dir).scan_points(0)
     # yaw 90 deg: sensor x -> base y
-    np.testing.assert_allclose(pts[:, 1], 3.0, atol=1e-5)
-    np.testing.assert_allclose(pts[:, 0], 1.0 - wall_cloud(32)["y"], atol=1e-5)
+    np.testing.assert_allclose(pts[:, 1], 3.0, atol=0.006)  # stored in centimetres
+    np.testing.assert_allclose(
+        pts[:, 0], 1.0 - wall_cloud(32)["y"], atol=0.006
+    )  # stored in centimetres
     assert o.status == "ingested"
 
 
@@ -124,8 +144,10 @@ def test_bad_inputs_beside_a_good_bag(engine, home: Path, tmp_path: Path) -> Non
     empty.write_bytes(b"")
     notbag = tmp_path / "notes.bag"
     notbag.write_text("these are my notes, not a bag\n")
-    no_odom = write_bag(tmp_path / "A_Jackal_NoOdom_X_Mon_Dec_14_4.bag",
-                        [Msg("/velodyne_points", BASE_NS, pointcloud(BASE_NS, wall_cloud(8)))])
+    no_odom = write_bag(
+        tmp_path / "A_Jackal_NoOdom_X_Mon_Dec_14_4.bag",
+        [Msg("/velodyne_points", BASE_NS, pointcloud(BASE_NS, wall_cloud(8)))],
+    )
     unknown = write_bag(tmp_path / "mystery.bag", straight_drive(100, topic="/robot/odom"))
     outcomes = ingest_paths([tmp_path], "mixed", engine=engine, home=home)
     by_name = {o.path.name: o for o in outcomes}
@@ -134,13 +156,18 @@ def test_bad_inputs_beside_a_good_bag(engine, home: Path, tmp_path: Path) -> Non
     assert "empty" in by_name[empty.name].message
     assert "not a ROS1 bag" in by_name[notbag.name].message
     assert "no odometry" in by_name[no_odom.name].message
-    assert "unknown robot" in by_name[unknown.name].message and "--robot" in by_name[unknown.name].message
+    assert (
+        "unknown robot" in by_name[unknown.name].message
+        and "--robot" in by_name[unknown.name].message
+    )
     for name, o in by_name.items():
         if o.status == "failed":
             assert str(tmp_path / name) in o.message  # names the file
     # Nothing of the failed bags is left behind: one bag row, one arrays folder, no temp folders.
     assert [b.file_name for b in rows(engine, Bag)] == [good.name]
-    assert [p.name for p in (home / "arrays").iterdir()] == [Path(rows(engine, Bag)[0].arrays_dir).name]
+    assert [p.name for p in (home / "arrays").iterdir()] == [
+        Path(rows(engine, Bag)[0].arrays_dir).name
+    ]
 
 
 def test_unknown_robot_forced(engine, home: Path, tmp_path: Path) -> None:
@@ -153,7 +180,9 @@ def test_unknown_robot_forced(engine, home: Path, tmp_path: Path) -> None:
 
 
 def test_robot_from_file_name(engine, home: Path, tmp_path: Path) -> None:
-    bag = write_bag(tmp_path / "B_Spot_GDC_AHG_Mon_Nov_15_116.bag", straight_drive(800, topic="/odom"))
+    bag = write_bag(
+        tmp_path / "B_Spot_GDC_AHG_Mon_Nov_15_116.bag", straight_drive(800, topic="/odom")
+    )
     [o] = ingest_paths([bag], "t", engine=engine, home=home)
     assert o.status == "ingested" and o.robot == "spot"
 
@@ -169,7 +198,9 @@ def test_sidecar_tags_and_situations(engine, home: Path, tmp_path: Path) -> None
     b = rows(engine, Bag)[0]
     assert b.tags == ["Sidewalk", "With Traffic"]
     assert {(lab.label, lab.t_start_s) for lab in rows(engine, BagLabel)} == {
-        ("narrow_doorway", 2.0), ("frontal_approach", 20.0)}
+        ("narrow_doorway", 2.0),
+        ("frontal_approach", 20.0),
+    }
     scen = rows(engine, Scenario)
     # Scenario at t = 2 s (demo 2 s..12 s) overlaps the doorway; later ones do not.
     assert "narrow_doorway" in scen[0].labels and "Sidewalk" in scen[0].labels
@@ -181,7 +212,9 @@ def test_sidecar_tags_and_situations(engine, home: Path, tmp_path: Path) -> None
 
 def test_bad_sidecar_names_file_and_line(engine, home: Path, tmp_path: Path) -> None:
     bag = lidar_bag(tmp_path / "A_Jackal_Test_Test_Mon_Dec_14_1.bag")
-    (tmp_path / "situations.csv").write_text(f"bag,situation,t_start_s,t_end_s\n{bag.name},x,abc,3\n")
+    (tmp_path / "situations.csv").write_text(
+        f"bag,situation,t_start_s,t_end_s\n{bag.name},x,abc,3\n"
+    )
     [o] = ingest_paths([bag], "t", engine=engine, home=home)
     assert o.status == "failed"
     assert "situations.csv:2" in o.message and "t_start_s" in o.message
@@ -191,14 +224,18 @@ def test_missing_arrays_are_reingested(engine, home: Path, real_bag: Path) -> No
     ingest_paths([real_bag], "real", engine=engine, home=home)
     shutil.rmtree(home / rows(engine, Bag)[0].arrays_dir)
     [o] = ingest_paths([real_bag], "real", engine=engine, home=home)
-    assert o.status != "skipped"
+    assert o.status == "ingested", o.message
+    assert len(rows(engine, Bag)) == 1
+    assert (home / rows(engine, Bag)[0].arrays_dir / "meta.json").is_file()
 
 
 @pytest.mark.parametrize("robot", ["jackal", "spot"])
 def test_lidar_missing_frame_id_defaults(engine, home: Path, tmp_path: Path, robot: str) -> None:
     topic = "/jackal_velocity_controller/odom" if robot == "jackal" else "/odom"
     msgs = straight_drive(600, topic=topic)
-    msgs.append(Msg("/velodyne_points", BASE_NS + 10, pointcloud(BASE_NS + 10, wall_cloud(4), frame="")))
+    msgs.append(
+        Msg("/velodyne_points", BASE_NS + 10, pointcloud(BASE_NS + 10, wall_cloud(4), frame=""))
+    )
     bag = write_bag(tmp_path / "x.bag", msgs)
     [o] = ingest_paths([bag], "t", engine=engine, home=home, opts=IngestOptions(robot=robot))
     assert o.status == "ingested"

@@ -27,9 +27,14 @@ def test_velodyne_layout() -> None:
 
 
 def test_reordered_fields_padding_and_extras() -> None:
-    dt = np.dtype({"names": ["ring", "intensity", "time", "z", "y", "x", "label"],
-                   "formats": ["<u2", "<f4", "<f8", "<f4", "<f4", "<f4", "<u1"],
-                   "offsets": [0, 4, 8, 20, 24, 32, 40], "itemsize": 48})
+    dt = np.dtype(
+        {
+            "names": ["ring", "intensity", "time", "z", "y", "x", "label"],
+            "formats": ["<u2", "<f4", "<f8", "<f4", "<f4", "<f4", "<u1"],
+            "offsets": [0, 4, 8, 20, 24, 32, 40],
+            "itemsize": 48,
+        }
+    )
     pts = wall_cloud(40, dtype=dt)
     pts["ring"] = 7
     got = decode_xyzi(roundtrip(pointcloud(0, pts)))
@@ -37,8 +42,14 @@ def test_reordered_fields_padding_and_extras() -> None:
 
 
 def test_big_endian() -> None:
-    dt = np.dtype({"names": ["x", "y", "z", "intensity"], "formats": [">f4", ">f4", ">f4", ">f4"],
-                   "offsets": [0, 4, 8, 16], "itemsize": 32})
+    dt = np.dtype(
+        {
+            "names": ["x", "y", "z", "intensity"],
+            "formats": [">f4", ">f4", ">f4", ">f4"],
+            "offsets": [0, 4, 8, 16],
+            "itemsize": 32,
+        }
+    )
     pts = wall_cloud(33, dtype=dt)
     msg = roundtrip(pointcloud(0, pts))
     assert msg.is_bigendian
@@ -88,3 +99,13 @@ def test_field_outside_point_step_is_an_error() -> None:
     msg.fields[0].offset = 20
     with pytest.raises(PointCloudError, match="does not fit"):
         decode_xyzi(msg)
+
+
+def test_transform_quantize_rounds_to_cm_and_drops_far_points() -> None:
+    from server.data.bag_arrays import transform_quantize
+
+    pts = np.array([[1.004, 2.006, -0.5, 17.0], [400.0, 0, 0, 1], [0.0, 0.0, 0.0, 300.0]], np.float32)
+    R = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], np.float32)  # yaw +90 deg
+    q = transform_quantize(pts, R, np.array([0.1, 0.0, 0.4], np.float32))
+    assert q.dtype == np.int16
+    np.testing.assert_array_equal(q, [[-191, 100, -10, 17], [10, 0, 40, 300]])

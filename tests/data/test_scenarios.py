@@ -25,7 +25,9 @@ def test_goal_is_first_recorded_pose_at_least_10m() -> None:
     scen = extract_scenarios(t_ns, poses, ScenarioParams())
     assert scen
     for s in scen:
-        d = np.linalg.norm(poses[s.odom_index + 1 : s.goal_index + 1, :2] - poses[s.odom_index, :2], axis=1)
+        d = np.linalg.norm(
+            poses[s.odom_index + 1 : s.goal_index + 1, :2] - poses[s.odom_index, :2], axis=1
+        )
         assert d[-1] >= 10.0
         assert (d[:-1] < 10.0).all()  # no earlier pose reached 10 m
 
@@ -90,3 +92,22 @@ def test_robot_frame_goal() -> None:
     np.testing.assert_allclose(g, [10.0, 0.0], atol=1e-12)
     g = to_robot_frame(np.array([[1.0, 1.0]]), pose)[0]
     np.testing.assert_allclose(g, [0.0, 1.0], atol=1e-12)  # left of a robot facing +y
+
+
+def test_long_stop_searches_past_the_first_window() -> None:
+    # A 300 s stop (3000 poses) between start and the 10 m pose.
+    xy = np.concatenate(
+        [line(30), np.repeat(line(30)[-1:], 3000, axis=0), line(200) + line(30)[-1]]
+    )
+    t_ns, poses = traj(xy)
+    scen = extract_scenarios(t_ns, poses, ScenarioParams(history_s=0.1, stride_s=1.0))
+    s = scen[0]
+    assert s.goal_index > 3030
+    d = np.linalg.norm(
+        poses[s.odom_index + 1 : s.goal_index + 1, :2] - poses[s.odom_index, :2], axis=1
+    )
+    assert d[-1] >= 10.0 and (d[:-1] < 10.0).all()
+    # Same answer as a plain search.
+    for sc in scen:
+        dd = np.linalg.norm(poses[sc.odom_index + 1 :, :2] - poses[sc.odom_index, :2], axis=1)
+        assert sc.goal_index == sc.odom_index + 1 + int(np.argmax(dd >= 10.0))

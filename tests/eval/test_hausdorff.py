@@ -128,20 +128,40 @@ def test_kdtree_route_is_exact(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(5)
     pairs = list(random_shapes(11, 60))
     expected = [hausdorff(a, b) for a, b in pairs]
-    monkeypatch.setattr(hmod, "KDTREE_MIN_POINTS", 0)
+    # Zero budget: every pair starts on the kernel and hands over to the trees at once.
+    monkeypatch.setattr(hmod, "KDTREE_MIN_PRODUCT", 0)
+    monkeypatch.setattr(hmod, "EVALS_PER_POINT", 0)
+    calls = []
+    real = hmod._directed_kdtree
+    monkeypatch.setattr(hmod, "_directed_kdtree", lambda a, b: calls.append(1) or real(a, b))
     for (a, b), e in zip(pairs, expected, strict=True):
         assert hausdorff(a, b) == pytest.approx(e, abs=1e-12)
         assert directed_hausdorff(a, b) == pytest.approx(scipy_directed(a, b)[0], abs=1e-12)
+    assert len(calls) == 3 * len(pairs)
     with pytest.raises(ValueError, match="^a contains non-finite"):
         hausdorff([[np.nan, 0.0]], rng.normal(size=(3, 2)))
 
 
-def test_large_input_uses_kdtree_and_agrees() -> None:
+def test_budget_only_for_large_inputs() -> None:
+    small = np.zeros((10, 2))
+    assert hmod._budget(small, small) == hmod._NO_BUDGET
+    big = np.zeros((6000, 2))
+    assert hmod._budget(big, big) == hmod.EVALS_PER_POINT * 12000
+
+
+def test_large_inputs_agree_with_scipy() -> None:
     rng = np.random.default_rng(6)
-    n = hmod.KDTREE_MIN_POINTS + 1
-    a, b = random_walk(rng, n, 0.01), random_walk(rng, n + 100, 0.01)
-    assert hmod._use_kdtree(hmod._as_path(a, "a"), hmod._as_path(b, "b"))
+    n = 6000
+    a = random_walk(rng, n, 0.01)
+    b = a + random_walk(rng, n + 100, 0.002)[:n]
     assert hausdorff(a, b) == pytest.approx(reference(a, b), abs=1e-12)
+    # Worst case for early break: a circle against points at its centre (all equidistant
+    # but for 1e-3 m jitter), where the budget runs out and cKDTree takes over.
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    circle = np.column_stack((np.cos(t), np.sin(t)))
+    centre = rng.normal(0, 1e-3, size=(n, 2))
+    assert hmod._hausdorff_checked(circle, centre, hmod._budget(circle, centre)) == -1.0
+    assert hausdorff(circle, centre) == pytest.approx(reference(circle, centre), abs=1e-12)
 
 
 def test_many_matches_single() -> None:
