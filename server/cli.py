@@ -34,8 +34,9 @@ db_app = typer.Typer(
 )
 app.add_typer(db_app, name="db")
 
-out = Console()  # stdout: tables and JSON
-err = Console(stderr=True)  # progress, warnings, errors
+# Piped output (CI logs, files) gets wide tables instead of rich's 80-column default.
+out = Console(width=None if sys.stdout.isatty() else 160)  # stdout: tables and JSON
+err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)  # progress, warnings
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:

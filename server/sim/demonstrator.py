@@ -33,6 +33,11 @@ from server.sim.geometry import wrap_angle
 from server.sim.route import Route
 
 
+def _clip(x: float, lo: float, hi: float) -> float:
+    """Scalar clip (np.clip on Python floats costs microseconds, called ~10 times a step)."""
+    return float(min(max(x, lo), hi))
+
+
 @dataclass(frozen=True)
 class DemonstratorParams:
     clearance_walker_m: float = 1.0  # surface-to-surface when passing a walker
@@ -98,6 +103,22 @@ class Demonstrator:
             hi = lo = 0.5 * (hi + lo)
         return lo, hi
 
+    def _choose_lateral(
+        self, cand: np.ndarray, l_enc: np.ndarray, gap: np.ndarray, oncoming: np.ndarray,
+        l_pref: float,
+    ) -> tuple[bool, float]:
+        """Free lateral offset nearest the preferred one (pass oncoming people on the right)."""
+        inside = np.abs(cand[:, None] - l_enc[None, :]) < gap[None, :]
+        wrong = np.where(oncoming[None, :], cand[:, None] > l_enc[None, :],
+                         cand[:, None] < l_enc[None, :])
+        near_lane = np.abs(l_enc - l_pref) < gap + 0.5
+        cost = np.abs(cand - l_pref) + 0.3 * np.abs(cand - self.l_cmd)
+        cost = cost + 0.6 * (wrong & near_lane[None, :]).sum(axis=1)
+        feasible = ~inside.any(axis=1)
+        if not feasible.any():
+            return False, 0.0
+        return True, float(cand[np.argmin(np.where(feasible, cost, np.inf))])
+
     def step(self, st: RobotState, people: People, dt_s: float) -> tuple[float, float, float]:
         """Command (v, vy, w) in base_link for the next ``dt_s``; updates ``st.s_m/l_m``."""
         p, lane, robot = self.p, self.lane, self.robot
@@ -144,7 +165,7 @@ class Demonstrator:
         lo, hi = self._bounds(s_r - 0.5, s_r + 1.0)
         if door_wait:
             l_pref = lo
-        closing = np.maximum(v_ref - v_s, 0.3)
+        closing = np.maximum(max(v_ref, self.v_cruise) - v_s, 0.3)
         tau = np.maximum(ds - r_sum, 0.0) / closing
         relevant = (ds > -(r_sum + 0.3)) & (ds < p.horizon_m) & (np.abs(l_p) < 6.0)
         relevant &= (tau < p.horizon_s) | (ds < 4.0)
@@ -152,29 +173,23 @@ class Demonstrator:
         gap = r_sum + clear
         l_enc = l_p + v_l * np.minimum(tau, 2.0)
         cand = np.arange(lo, hi + 1e-9, 0.05) if hi > lo else np.array([lo])
-        blocked = False
+        blocked = squeeze = False
         block_idx = np.zeros(0, dtype=int)
-        if np.any(relevant):
-            ri = np.flatnonzero(relevant)
-            inside = np.abs(cand[:, None] - l_enc[ri][None, :]) < gap[ri][None, :]
-            oncoming = v_s[ri] < -0.3
-            wrong = np.where(oncoming[None, :], cand[:, None] > l_enc[ri][None, :],
-                             cand[:, None] < l_enc[ri][None, :])
-            near_lane = np.abs(l_enc[ri] - l_pref) < gap[ri] + 0.5
-            cost = np.abs(cand - l_pref) + 0.3 * np.abs(cand - self.l_cmd)
-            cost = cost + 0.6 * (wrong & near_lane[None, :]).sum(axis=1)
-            feasible = ~inside.any(axis=1)
-            if feasible.any():
-                l_goal = float(cand[np.argmin(np.where(feasible, cost, np.inf))])
-            else:
+        ri = np.flatnonzero(relevant)
+        if len(ri):
+            ok, l_goal = self._choose_lateral(cand, l_enc[ri], gap[ri], v_s[ri] < -0.3, l_pref)
+            if not ok:
+                # Full clearance impossible: pass slowly with less room if that exists.
+                squeeze, (ok, l_goal) = True, self._choose_lateral(
+                    cand, l_enc[ri], r_sum[ri] + 0.6 * clear[ri], v_s[ri] < -0.3, l_pref)
+            if not ok:
                 blocked = True
-                l_goal = float(np.clip(self.l_cmd, lo, hi))
+                l_goal = _clip(self.l_cmd, lo, hi)
                 block_idx = ri[np.abs(self.l_cmd - l_enc[ri]) < gap[ri]]
         else:
-            l_goal = float(np.clip(l_pref, lo, hi))
+            l_goal = _clip(l_pref, lo, hi)
         step_l = p.lateral_rate_mps * dt_s
-        self.l_cmd = float(np.clip(np.clip(l_goal, self.l_cmd - step_l, self.l_cmd + step_l),
-                                   lo, hi))
+        self.l_cmd = _clip(_clip(l_goal, self.l_cmd - step_l, self.l_cmd + step_l), lo, hi)
 
         # --- speed ----------------------------------------------------------------------
         v_des = self.v_cruise
@@ -183,7 +198,13 @@ class Demonstrator:
         surf = dist - r_sum
         ahead = (rel @ heading) > 0 if len(near) else np.zeros(0, dtype=bool)
         if np.any(ahead):
-            v_des = min(v_des, 0.3 + 0.45 * max(float(surf[ahead].min()) - 0.4, 0.0))
+            # Anyone ahead slows a careful driver; someone in its line slows it much more.
+            v_des = min(v_des, 0.55 + 0.35 * max(float(surf[ahead].min()), 0.0))
+            in_line = ahead & (np.abs(l_enc - self.l_cmd) < gap)
+            if np.any(in_line):
+                v_des = min(v_des, 0.3 + 0.45 * max(float(surf[in_line].min()) - 0.4, 0.0))
+        if squeeze:
+            v_des = min(v_des, 0.5)
         n_close = int(np.sum(dist < 6.0))
         v_des = min(v_des, max(0.4, self.v_cruise - 0.06 * n_close))
         if blocked and len(block_idx):
@@ -217,7 +238,7 @@ class Demonstrator:
         # Pure pursuit towards the offset lane.
         ld = max(1.2, 1.0 + 0.8 * st.v_mps)
         lo_t, hi_t = self._bounds(s_r + ld - 0.2, s_r + ld + 0.2)
-        target = lane.point(s_r + ld, float(np.clip(self.l_cmd, lo_t, hi_t)))
+        target = lane.point(s_r + ld, _clip(self.l_cmd, lo_t, hi_t))
         to_t = target - pos
         alpha = float(wrap_angle(np.arctan2(to_t[1], to_t[0]) - st.yaw_rad))
         kappa = 2.0 * np.sin(alpha) / max(float(np.hypot(*to_t)), 0.3)
@@ -227,12 +248,12 @@ class Demonstrator:
             v_des = 0.0
         v_des = max(v_des, 0.0)
         decel = 3.0 if v_des == 0.0 else robot.d_max_mps2
-        v = float(np.clip(v_des, st.v_mps - decel * dt_s, st.v_mps + robot.a_max_mps2 * dt_s))
-        w = float(np.clip(v * kappa, -robot.w_max_radps, robot.w_max_radps))
-        w = float(np.clip(w, st.w_radps - 4.0 * dt_s, st.w_radps + 4.0 * dt_s))
+        v = _clip(v_des, st.v_mps - decel * dt_s, st.v_mps + robot.a_max_mps2 * dt_s)
+        w = _clip(v * kappa, -robot.w_max_radps, robot.w_max_radps)
+        w = _clip(w, st.w_radps - 4.0 * dt_s, st.w_radps + 4.0 * dt_s)
         vy = 0.0
         if robot.holonomic:
-            vy = float(np.clip(0.5 * (self.l_cmd - st.l_m), -0.2, 0.2))
+            vy = _clip(0.5 * (self.l_cmd - st.l_m), -0.2, 0.2)
         # Bookkeeping for patience.
         self.t_stopped_s = self.t_stopped_s + dt_s if v < 0.05 else 0.0
         if blocked and v < 0.1:

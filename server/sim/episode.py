@@ -29,7 +29,7 @@ from server.sim.config import (
 )
 from server.sim.demonstrator import Demonstrator, DemonstratorParams, People, RobotState
 from server.sim.geometry import point_segment_vectors
-from server.sim.lidar import Vlp16
+from server.sim.lidar import Vlp16, cull_obstacles
 from server.sim.route import build_route
 from server.sim.scene import MAT_PERSON, PERSON_HEIGHT_M, Scene
 from server.sim.situations import OPEN, SCAND_TAGS, TAG_ORDER, SituationPlan, plan_situations
@@ -117,14 +117,12 @@ def simulate_bag(
                 c, s_ = np.cos(st.yaw_rad), np.sin(st.yaw_rad)
                 lx, ly, _ = robot.lidar_xyz_base_m
                 sensor_xy = xy + np.array([c * lx - s_ * ly, s_ * lx + c * ly])
-                if i % lidar_every == 0:
-                    pts = lidar.scan(sensor_xy, st.yaw_rad, scene.segs, scene.seg_height_m,
-                                     scene.seg_material, circles, c_h, c_m)
-                    bag.write_cloud(t_ns, pts)
-                if cam is not None and i % cam_every == 0:
-                    jpeg = cam.render_jpeg(sensor_xy, st.yaw_rad, scene.segs, scene.seg_height_m,
+                obstacles = cull_obstacles(sensor_xy, scene.segs, scene.seg_height_m,
                                            scene.seg_material, circles, c_h, c_m)
-                    bag.write_image(t_ns, jpeg)
+                if i % lidar_every == 0:
+                    bag.write_cloud(t_ns, lidar.scan(sensor_xy, st.yaw_rad, *obstacles))
+                if cam is not None and i % cam_every == 0:
+                    bag.write_image(t_ns, cam.render_jpeg(sensor_xy, st.yaw_rad, *obstacles))
             if i % people_every == 0:
                 names = [f"p{pid}" for pid in crowd.pid[act]]
                 tags = [[sit_names[crowd.scripts[k].situation],

@@ -63,14 +63,6 @@ class Vlp16:
     ) -> np.ndarray:
         """One revolution as a structured array of ``POINT_DTYPE`` (sensor frame)."""
         spec = self.spec
-        if len(segs):
-            d_seg = _segment_distances(sensor_xy, segs)
-            near = d_seg < spec.range_max_m
-            segs, seg_height_m, seg_material = segs[near], seg_height_m[near], seg_material[near]
-        if len(circles):
-            near = np.hypot(*(circles[:, :2] - sensor_xy).T) < spec.range_max_m
-            circles = circles[near]
-            circle_height_m, circle_material = circle_height_m[near], circle_material[near]
         ang = self.az_rad + sensor_yaw_rad
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         t = np.concatenate(
@@ -79,6 +71,8 @@ class Vlp16:
         )
         height = np.concatenate([seg_height_m, circle_height_m])
         material = np.concatenate([seg_material, circle_material])
+        seen = np.flatnonzero(np.isfinite(t).any(axis=0))  # objects hit by at least one ray
+        t, height, material = t[:, seen], height[seen], material[seen]
         n_az, n_ring = len(ang), len(self.tan_e)
         if t.shape[1] > _K_NEAREST:
             cand = np.argpartition(t, _K_NEAREST - 1, axis=1)[:, :_K_NEAREST]
@@ -118,6 +112,29 @@ class Vlp16:
         out["ring"] = ir.astype(np.uint16)
         out["time"] = self.time_s[ia]
         return out
+
+
+def cull_obstacles(
+    sensor_xy: np.ndarray,
+    segs: np.ndarray,
+    seg_height_m: np.ndarray,
+    seg_material: np.ndarray,
+    circles: np.ndarray,
+    circle_height_m: np.ndarray,
+    circle_material: np.ndarray,
+    range_m: float = 100.0,
+    circle_range_m: float = 45.0,
+) -> tuple[np.ndarray, ...]:
+    """Obstacles that can matter to a sensor at ``sensor_xy``.
+
+    Thin round things (trees, people) further than ``circle_range_m`` span less than one
+    2° azimuth step and are dropped to keep the cast cheap.
+    """
+    near = _segment_distances(sensor_xy, segs) < range_m if len(segs) else np.zeros(0, bool)
+    c_near = np.hypot(*(circles[:, :2] - sensor_xy).T) < circle_range_m if len(circles) else \
+        np.zeros(0, bool)
+    return (segs[near], seg_height_m[near], seg_material[near], circles[c_near],
+            circle_height_m[c_near], circle_material[c_near])
 
 
 def _segment_distances(xy: np.ndarray, segs: np.ndarray) -> np.ndarray:

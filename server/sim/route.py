@@ -65,11 +65,13 @@ class Lane:
     def length_m(self) -> float:
         return float(self.s_m[-1])
 
-    def index(self, s_m: float | np.ndarray) -> np.ndarray:
+    def index(self, s_m: float | np.ndarray) -> np.ndarray | int:
+        if isinstance(s_m, float | int):  # scalar fast path: this is called a lot
+            return min(max(int(round(s_m / LANE_STEP_M)), 0), len(self.s_m) - 1)
         return np.clip(np.rint(np.asarray(s_m) / LANE_STEP_M).astype(int), 0, len(self.s_m) - 1)
 
     def point(self, s_m: float, l_m: float = 0.0) -> np.ndarray:
-        k = int(self.index(s_m))
+        k = int(self.index(float(s_m)))
         return self.xy[k] + self.left[k] * l_m
 
     def project(

@@ -170,32 +170,31 @@ def plan_situations(
     end_limit = lane.length_m - 35.0
     while s_cur < end_limit:
         nxt = next(((f, n) for f, n in usable if f.s_m - EXTENT_M[n][0] >= s_cur - 4.0), None)
+        # Room for a mid-walkway situation before the next feature (doorway, crossing, corner).
+        room = nxt[0].s_m - EXTENT_M[nxt[1]][0] - s_cur - 8.0 if nxt else np.inf
         placed = None
-        if nxt is not None:
+        for _ in range(len(deck)):
+            name = deck[deck_k % len(deck)]
+            pre, post = EXTENT_M[name]
+            s_a = s_cur + pre
+            if pre + post > room:
+                deck_k += 1
+                continue
+            hits_gate = len(gates_s) and np.any((gates_s > s_cur - 4) & (gates_s < s_a + post + 4))
+            if not hits_gate and _stage_mid(st, len(plans), name, s_a, family):
+                placed = SituationPlan(name, s_cur, s_a, s_a + post)
+                deck_k += 1
+                break
+            deck_k += 1
+        if placed is None and nxt is not None and room < 40.0:
             f, name = nxt
             pre, post = EXTENT_M[name]
-            # A feature close ahead wins over a mid-leg situation that would run into it.
-            mid_pre, mid_post = EXTENT_M[deck[deck_k % len(deck)]]
-            if f.s_m - pre < s_cur + mid_pre + mid_post + 8.0:
-                s0 = max(s_cur, f.s_m - pre)
-                placed = SituationPlan(name, s0, f.s_m, f.s_m + post)
-                usable.remove(nxt)
-                _stage_feature(st, len(plans), placed, f, family)
-        if placed is None:
-            for _ in range(len(deck)):
-                name = deck[deck_k % len(deck)]
-                deck_k += 1
-                pre, post = EXTENT_M[name]
-                s_a = s_cur + pre
-                if len(gates_s) and np.any(np.abs(gates_s - np.clip(gates_s, s_cur - 4,
-                                                                      s_a + post + 4)) < 1e-9):
-                    continue
-                if _stage_mid(st, len(plans), name, s_a, family):
-                    placed = SituationPlan(name, s_cur, s_a, s_a + post)
-                    break
-            if placed is None:  # nothing fits here (e.g. a doorway): skip ahead a little
-                s_cur += 6.0
-                continue
+            placed = SituationPlan(name, max(s_cur, f.s_m - pre), f.s_m, f.s_m + post)
+            usable.remove(nxt)
+            _stage_feature(st, len(plans), placed, f, family)
+        if placed is None:  # nothing fits here (e.g. just before a doorway): move on a little
+            s_cur += 6.0
+            continue
         plans.append(placed)
         s_cur = placed.s_end_m + float(rng.uniform(8.0, 20.0))
     return plans, st.scripts
@@ -273,13 +272,13 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
     if name == "with_traffic":
         n = int(rng.integers(3, 6)) if family == "campus" else int(rng.integers(2, 4))
         lcs = np.linspace(-(hw - 0.35), hw - 0.35, n) + rng.uniform(-0.1, 0.1, n)
-        v = float(rng.uniform(0.95, 1.1)) * min(1.0, robot.v_cruise_mps / 1.3)
+        v = float(rng.uniform(0.8, 0.95)) * min(1.0, robot.v_cruise_mps / 1.3)
         for k in range(n):
-            d0 = float(rng.uniform(2.0, 8.0))
+            d0 = float(rng.uniform(1.0, 5.0))
             wps = st.path(s_a + d0, s_a + 30.0, float(lcs[k]))
             wps.append(st.exit_xy(s_a + 31.0, 1 if k % 2 else -1))
             st.add(sit, st.xy(s_a + d0, float(lcs[k])), wps, v * float(rng.uniform(0.97, 1.03)),
-                   s_a - 10.0)
+                   s_a - 5.0)
         return True
     if name == "overtaking":
         if family != "campus" or hw * 2 < 3.0:
