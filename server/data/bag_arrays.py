@@ -37,28 +37,6 @@ POINT_SCALE_M = 0.01
 POINT_LIMIT_M = 327.0
 
 
-def transform_quantize(xyzi: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(n, 4) float32 sensor-frame points -> (m, 4) int16 base_link centimetres + intensity.
-
-    Rotates and translates column by column (contiguous, no (n, 3) temporaries), drops points
-    beyond POINT_LIMIT_M, rounds to centimetres.
-    """
-    n = xyzi.shape[0]
-    cols = [np.ascontiguousarray(xyzi[:, c]) for c in range(3)]
-    out = np.empty((n, POINT_COLUMNS), dtype="<i2")
-    keep: np.ndarray | None = None
-    for r in range(3):
-        v = R[r, 0] * cols[0] + R[r, 1] * cols[1] + R[r, 2] * cols[2] + t[r]
-        if np.abs(v).max(initial=0.0) >= POINT_LIMIT_M:
-            inside = np.abs(v) < POINT_LIMIT_M
-            keep = inside if keep is None else keep & inside
-        v *= np.float32(1.0 / POINT_SCALE_M)
-        np.rint(v, out=v)
-        out[:, r] = v
-    np.clip(xyzi[:, 3], 0, 32767, out=out[:, 3], casting="unsafe")
-    return out if keep is None else out[keep]
-
-
 class BagArraysError(RuntimeError):
     """The array folder is missing or damaged."""
 
@@ -87,14 +65,11 @@ class BagArraysWriter:
         self.tmp_dir.mkdir(parents=True, exist_ok=False)
         self._points = (self.tmp_dir / POINTS_FILE).open("wb")
 
-    def add_scan(self, t_ns: int, xyzi_sensor: np.ndarray, T_base_sensor: np.ndarray) -> None:
-        """Append one scan given in the sensor frame: (n, 4) x, y, z (m), intensity."""
+    def add_scan(self, t_ns: int, points_cm: np.ndarray) -> None:
+        """Append one scan: (n, 4) int16 x, y, z in centimetres in base_link, intensity."""
         assert self._points is not None
-        R = np.ascontiguousarray(T_base_sensor[:3, :3], dtype=np.float32)
-        t = np.ascontiguousarray(T_base_sensor[:3, 3], dtype=np.float32)
-        q = transform_quantize(np.ascontiguousarray(xyzi_sensor, dtype=np.float32), R, t)
-        self._points.write(q.data)
-        self.n_points += int(q.shape[0])
+        self._points.write(np.ascontiguousarray(points_cm, dtype="<i2").data)
+        self.n_points += int(points_cm.shape[0])
         self.scan_t_ns.append(t_ns)
         self.scan_offsets.append(self.n_points)
 

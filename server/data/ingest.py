@@ -26,9 +26,15 @@ from rosbags.rosbag1 import ReaderError
 from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
-from server.data.bag_arrays import BagArrays, BagArraysError, BagArraysWriter
+from server.data.bag_arrays import (
+    POINT_LIMIT_M,
+    POINT_SCALE_M,
+    BagArrays,
+    BagArraysError,
+    BagArraysWriter,
+)
 from server.data.frames import yaw_from_quaternion
-from server.data.pointcloud import PointCloudError, decode_xyzi
+from server.data.pointcloud import PointCloudError, decode_to_base_cm
 from server.data.scenarios import ScenarioParams, build_scenario, extract_scenarios, path_length_m
 from server.data.sidecar import (
     SITUATIONS_FILE,
@@ -269,13 +275,15 @@ def _read_bag(
                         extrinsics_source[frame] = "tf"
                     T_base_lidar[frame] = T
                 try:
-                    xyzi = decode_xyzi(msg)
+                    points_cm = decode_to_base_cm(
+                        msg, T_base_lidar[frame], POINT_SCALE_M, POINT_LIMIT_M
+                    )
                 except PointCloudError as exc:
                     bad_clouds += 1
                     if bad_clouds == 1:
                         warnings.append(f"{lidar_topic}: skipped undecodable cloud(s): {exc}")
                     continue
-                writer.add_scan(_stamp_ns(msg, t_bag), xyzi, T_base_lidar[frame])
+                writer.add_scan(_stamp_ns(msg, t_bag), points_cm)
             elif cid in joy_ids:
                 writer.add_joy(_stamp_ns(msg, t_bag), np.asarray(msg.axes), np.asarray(msg.buttons))
             elif cid in people_ids:

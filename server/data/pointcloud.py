@@ -85,6 +85,13 @@ def cloud_points(msg: Any) -> np.ndarray:
     return np.frombuffer(np.ascontiguousarray(flat).data, dtype=dtype, count=n)
 
 
+def _require_xyz(names: tuple[str, ...]) -> None:
+    for axis in ("x", "y", "z"):
+        if axis not in names:
+            msg = f"PointCloud2 has no '{axis}' field (fields: {', '.join(names) or 'none'})"
+            raise PointCloudError(msg)
+
+
 def decode_xyzi(msg: Any) -> np.ndarray:
     """(N, 4) float32 x, y, z, intensity in the cloud's frame; non-finite points dropped.
 
@@ -92,10 +99,7 @@ def decode_xyzi(msg: Any) -> np.ndarray:
     """
     pts = cloud_points(msg)
     names = pts.dtype.names or ()
-    for axis in ("x", "y", "z"):
-        if axis not in names:
-            msg_ = f"PointCloud2 has no '{axis}' field (fields: {', '.join(names) or 'none'})"
-            raise PointCloudError(msg_)
+    _require_xyz(names)
     out = np.empty((pts.shape[0], 4), dtype=np.float32)
     out[:, 0] = pts["x"]
     out[:, 1] = pts["y"]
@@ -104,3 +108,43 @@ def decode_xyzi(msg: Any) -> np.ndarray:
     # One pass: x + y + z is finite exactly when all three are.
     finite = np.isfinite(out[:, 0] + out[:, 1] + out[:, 2])
     return out if finite.all() else out[finite]
+
+
+def decode_to_base_cm(
+    msg: Any, T_base_sensor: np.ndarray, scale_m: float, limit_m: float
+) -> np.ndarray:
+    """The cloud moved into base_link and quantised: (m, 4) int16 x, y, z in units of
+    ``scale_m`` and intensity (clipped to 0..32767).
+
+    Reads the fields straight from the message buffer (strided views, no float copy of the
+    cloud); drops non-finite points and points beyond ``limit_m``.
+    """
+    pts = cloud_points(msg)
+    names = pts.dtype.names or ()
+    _require_xyz(names)
+    finite = np.isfinite(pts["x"] + pts["y"] + pts["z"])
+    if not finite.all():
+        pts = pts[finite]
+    xyz = (pts["x"], pts["y"], pts["z"])
+    n = pts.shape[0]
+    R = np.asarray(T_base_sensor[:3, :3], dtype=np.float64) / scale_m
+    t = np.asarray(T_base_sensor[:3, 3], dtype=np.float64) / scale_m
+    out = np.empty((n, 4), dtype="<i2")
+    v = np.empty(n, dtype=np.float32)
+    keep: np.ndarray | None = None
+    lim = limit_m / scale_m
+    for r in range(3):
+        np.multiply(xyz[0], np.float32(R[r, 0]), out=v)
+        v += np.float32(R[r, 1]) * xyz[1]
+        v += np.float32(R[r, 2]) * xyz[2]
+        v += np.float32(t[r])
+        if n and np.abs(v).max() >= lim:
+            inside = np.abs(v) < lim
+            keep = inside if keep is None else keep & inside
+        np.rint(v, out=v)
+        out[:, r] = v
+    if "intensity" in names:
+        np.clip(pts["intensity"], 0, 32767, out=out[:, 3], casting="unsafe")
+    else:
+        out[:, 3] = 0
+    return out if keep is None else out[keep]

@@ -19,13 +19,17 @@ from server.sim.generate import generate
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("gen")
-    jackal = generate(out, robot="jackal", bags=1, seconds=40, seed=5, lidar_h_res_deg=4.0, first_id=1)
+    jackal = generate(
+        out, robot="jackal", bags=1, seconds=40, seed=5, lidar_h_res_deg=4.0, first_id=1
+    )
     spot = generate(out, robot="spot", bags=1, seconds=40, seed=6, lidar_h_res_deg=4.0, first_id=21)
     return {"jackal": jackal[0], "spot": spot[0]}
 
 
 @pytest.mark.parametrize("robot", ["jackal", "spot"])
-def test_generated_bag_ingests_completely(engine, home: Path, generated: dict[str, Path], robot: str) -> None:
+def test_generated_bag_ingests_completely(
+    engine, home: Path, generated: dict[str, Path], robot: str
+) -> None:
     bag_path = generated[robot]
     [o] = ingest_paths([bag_path], "gen", engine=engine, home=home)
     assert o.status == "ingested", o.message

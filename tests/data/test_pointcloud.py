@@ -101,11 +101,17 @@ def test_field_outside_point_step_is_an_error() -> None:
         decode_xyzi(msg)
 
 
-def test_transform_quantize_rounds_to_cm_and_drops_far_points() -> None:
-    from server.data.bag_arrays import transform_quantize
+def test_decode_to_base_cm_rounds_and_drops_far_and_nan_points() -> None:
+    from server.data.pointcloud import decode_to_base_cm
 
-    pts = np.array([[1.004, 2.006, -0.5, 17.0], [400.0, 0, 0, 1], [0.0, 0.0, 0.0, 300.0]], np.float32)
-    R = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], np.float32)  # yaw +90 deg
-    q = transform_quantize(pts, R, np.array([0.1, 0.0, 0.4], np.float32))
+    pts = wall_cloud(4)
+    pts["x"] = [1.004, 400.0, 0.0, np.nan]
+    pts["y"] = [2.006, 0.0, 0.0, 0.0]
+    pts["z"] = [-0.5, 0.0, 0.0, 0.0]
+    pts["intensity"] = [17, 1, 300, 5]
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # yaw +90 deg
+    T[:3, 3] = [0.1, 0.0, 0.4]
+    q = decode_to_base_cm(roundtrip(pointcloud(0, pts)), T, 0.01, 327.0)
     assert q.dtype == np.int16
     np.testing.assert_array_equal(q, [[-191, 100, -10, 17], [10, 0, 40, 300]])
