@@ -235,7 +235,11 @@ def ingest(
         raise _fail(f"--robot must be one of {', '.join(tmap.robots)} (got '{robot}')")
     for p in paths:
         if not p.exists():
-            err.print(f"[red]failed[/] {escape(str(p))}: no such file or folder", highlight=False, soft_wrap=True)
+            err.print(
+                f"[red]failed[/] {escape(str(p))}: no such file or folder",
+                highlight=False,
+                soft_wrap=True,
+            )
     bag_files = find_bags([p for p in paths if p.exists()])
     missing = [p for p in paths if not p.exists()]
     if not bag_files and not missing:
@@ -261,7 +265,9 @@ def ingest(
             if o.status == "failed":
                 err.print(f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True)
             for w in o.warnings:
-                err.print(f"[yellow]warning[/] {escape(f'{bag}: {w}')}", highlight=False, soft_wrap=True)
+                err.print(
+                    f"[yellow]warning[/] {escape(f'{bag}: {w}')}", highlight=False, soft_wrap=True
+                )
     if as_json:
         for o in outcomes:
             _print_json(

@@ -77,7 +77,9 @@ def demo(
                 )
                 if o.status == "failed":
                     failed = True
-                    cli.err.print(f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True)
+                    cli.err.print(
+                        f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True
+                    )
                 prog.advance(task)
         specs = [PlannerSpec(p.strip()) for p in planners.split(",") if p.strip()]
         with cli._progress() as prog:

@@ -44,5 +44,7 @@ def engine(home: Path):  # noqa: ANN201
 def real_bag() -> Path:
     """The real Jackal bag from ../shared/data/real (skips where ../shared is absent)."""
     if not REAL_BAG.is_file():
-        pytest.skip(f"real bag not available: {REAL_BAG} is absent (../shared is not beside this checkout)")
+        pytest.skip(
+            f"real bag not available: {REAL_BAG} is absent (../shared is not beside this checkout)"
+        )
     return REAL_BAG

@@ -37,7 +37,9 @@ def test_scenarios_json_contract(ingested: Path) -> None:
     for it in items:
         assert required <= set(it)
         assert it["bag"] == ingested.name
-        assert len(it["pose_odom"]) == 3 and len(it["goal_odom"]) == 2 and len(it["goal_robot"]) == 2
+        assert (
+            len(it["pose_odom"]) == 3 and len(it["goal_odom"]) == 2 and len(it["goal_robot"]) == 2
+        )
         assert it["demo_robot"][0] == [0.0, 0.0]
         assert it["has_lidar"] is True
         d = np.linalg.norm(np.array(it["goal_odom"]) - np.array(it["pose_odom"][:2]))
@@ -117,8 +119,9 @@ def test_planners_json(home: Path) -> None:
     assert data["straight_line"]["parameters"][0]["name"] == "spacing_m"
 
 
-@pytest.mark.parametrize("cmd", ["generate", "ingest", "scenarios", "score", "evaluate", "planners",
-                                 "demo", "db"])
+@pytest.mark.parametrize(
+    "cmd", ["generate", "ingest", "scenarios", "score", "evaluate", "planners", "demo", "db"]
+)
 def test_help_everywhere(cmd: str) -> None:
     res = run(cmd, "--help")
     assert res.exit_code == 0

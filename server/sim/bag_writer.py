@@ -42,7 +42,8 @@ PERSON_DEF = (
 )
 PEOPLE_DEF = "std_msgs/Header header\npeople_msgs/Person[] people\n"
 
-ODOM_POSE_COV = np.diag([1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-3]).ravel()  # planar robot: z/roll/pitch unknown
+# Planar robot: z, roll and pitch are not estimated (huge variance, as wheel odometry does).
+ODOM_POSE_COV = np.diag([1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-3]).ravel()
 ODOM_TWIST_COV = np.diag([1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-3]).ravel()
 
 

@@ -152,7 +152,8 @@ class Demonstrator:
             dsd = self.gates_s - s_r
             for sd, dd in zip(self.gates_s, dsd, strict=True):
                 if 1.0 < dd < 9.0 and patient:
-                    coming = (s_p > sd - 1.5) & (s_p < sd + 6.0) & (np.abs(l_p) < 2.0) & (v_s < -0.2)
+                    coming = (s_p > sd - 1.5) & (s_p < sd + 6.0) & (np.abs(l_p) < 2.0)
+                    coming &= v_s < -0.2
                     if np.any(coming):
                         door_wait = True
                         door_stop = dd - p.door_wait_m

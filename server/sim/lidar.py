@@ -65,10 +65,8 @@ class Vlp16:
         spec = self.spec
         ang = self.az_rad + sensor_yaw_rad
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        t = np.concatenate(
-            [cast_rays_segments(sensor_xy, dirs, segs), cast_rays_circles(sensor_xy, dirs, circles)],
-            axis=1,
-        )
+        t_seg = cast_rays_segments(sensor_xy, dirs, segs)
+        t = np.concatenate([t_seg, cast_rays_circles(sensor_xy, dirs, circles)], axis=1)
         height = np.concatenate([seg_height_m, circle_height_m])
         material = np.concatenate([seg_material, circle_material])
         seen = np.flatnonzero(np.isfinite(t).any(axis=0))  # objects hit by at least one ray

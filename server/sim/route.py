@@ -172,7 +172,13 @@ def route_from_nodes(scene: Scene, nodes: list[Node]) -> Route:
             d2 = (pc - pb) / np.linalg.norm(pc - pb)
             right2 = np.array([d2[1], -d2[0]])
             o2 = lane_offset_m(scene.walkway_width_m(b, legs[k + 1][1]))
-            corner = pb + right * o if np.allclose(d, d2) else pb + right * o + right2 * o2
+            if np.allclose(d, d2):
+                corner = pb + right * o
+            elif d[0] * d2[1] - d[1] * d2[0] > 0:
+                # Left turn: on an empty walkway people cut across the crossing, not round it.
+                corner = pb.copy()
+            else:
+                corner = pb + right * o + right2 * o2
             verts.append(corner)
             offs.append(0.5 * (o + o2))
             widths.append(w)

@@ -32,6 +32,7 @@ MAT_GATE = 7
 PERSON_HEIGHT_M = 1.7
 GATE_WALL_HEIGHT_M = 3.0
 BENCH_HEIGHT_M = 0.5
+HEDGE_HEIGHT_M = 0.6
 
 Node = tuple[int, int]
 
@@ -200,12 +201,33 @@ def _build_campus(rng: np.random.Generator) -> Scene:
                     else:
                         bench = (cx - 0.25, cy - 0.8, cx + 0.25, cy + 0.8)
                     b.walls(rect_segments(*bench), BENCH_HEIGHT_M, MAT_BENCH)
-    gates = _campus_gates(rng, gx, gy, wx, wy, blocks, b)
+    _campus_hedges(blocks, b)
+    gates = _campus_gates(rng, gx, gy, blocks, b)
     _campus_trees(rng, gx, gy, wx, wy, blocks, gates, b)
     return Scene("campus", gx, gy, wx, wy, blocks=blocks, gates=tuple(gates), **b.arrays())
 
 
-def _campus_gates(rng, gx, gy, wx, wy, blocks, b: _Builder) -> list[Gate]:
+def _campus_hedges(blocks: dict[Node, Block], b: _Builder) -> None:
+    """Low L-shaped hedges at lawn corners: people keep to the paths round a crossing."""
+    for block in blocks.values():
+        ix0, iy0, ix1, iy1 = block.interior
+        for cx, cy, sx, sy in ((ix0, iy0, 1, 1), (ix1, iy0, -1, 1), (ix1, iy1, -1, -1),
+                               (ix0, iy1, 1, -1)):
+            if block.rect is not None:
+                x0, y0, x1, y1 = block.rect
+                mx = (x0 - ix0) if sx > 0 else (ix1 - x1)
+                my = (y0 - iy0) if sy > 0 else (iy1 - y1)
+                if min(mx, my) < 0.9:
+                    continue
+                arm_x, arm_y = min(6.0, mx + 0.5 * (x1 - x0)), min(6.0, my + 0.5 * (y1 - y0))
+            else:
+                arm_x = arm_y = 6.0
+            px, py = cx + sx * 0.3, cy + sy * 0.3
+            b.walls([(px, py, px + sx * arm_x, py), (px, py, px, py + sy * arm_y)],
+                    HEDGE_HEIGHT_M, MAT_TREE)
+
+
+def _campus_gates(rng, gx, gy, blocks, b: _Builder) -> list[Gate]:
     gates = []
     for edge in _edges(len(gx), len(gy)):
         lo, hi = _flanking_blocks(edge)

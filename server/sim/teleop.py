@@ -41,7 +41,9 @@ def _spot_value(axis: float, scale: float) -> float:
     return (axis - np.sign(axis) * SPOT_DEADZONE) / (1 - SPOT_DEADZONE) * scale
 
 
-def encode(robot: str, v_mps: float, vy_mps: float, w_radps: float) -> tuple[list[float], list[int]]:
+def encode(
+    robot: str, v_mps: float, vy_mps: float, w_radps: float
+) -> tuple[list[float], list[int]]:
     """Axes and buttons for a commanded base_link velocity."""
     axes = [0.0] * N_AXES
     buttons = [0] * N_BUTTONS

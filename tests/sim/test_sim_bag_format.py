@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from sim_helpers import odom_track, read_topic
 from rosbags.highlevel import AnyReader
+from sim_helpers import odom_track, read_topic
 
 from server.sim.teleop import decode
 
@@ -57,12 +57,14 @@ def test_spot_topics(lab_spot):
 
 
 def test_frames_marker_and_stamps(campus_jackal):
-    (_, static), = read_topic(campus_jackal, "/tf_static")
+    ((_, static),) = read_topic(campus_jackal, "/tf_static")
     tf = static.transforms[0]
     assert (tf.header.frame_id, tf.child_frame_id) == ("base_link", "velodyne")
-    assert np.allclose([tf.transform.translation.x, tf.transform.translation.y,
-                        tf.transform.translation.z], [0.22, 0.0, 0.38])
-    (_, marker), = read_topic(campus_jackal, "/sidewalk/synthetic")
+    assert np.allclose(
+        [tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z],
+        [0.22, 0.0, 0.38],
+    )
+    ((_, marker),) = read_topic(campus_jackal, "/sidewalk/synthetic")
     meta = json.loads(marker.data)
     assert meta["synthetic"] is True and meta["generator"] == "sidewalk"
     assert meta["family"] == "campus" and meta["seed"] == 2

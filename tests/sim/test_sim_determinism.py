@@ -12,7 +12,7 @@ def _digests(folder):
 
 
 def test_same_seed_same_bytes_other_seed_differs(tmp_path):
-    kw = dict(family="campus", robot="jackal", seconds=6.0, camera=True)
+    kw = {"family": "campus", "robot": "jackal", "seconds": 6.0, "camera": True}
     generate(tmp_path / "a", seed=11, **kw)
     generate(tmp_path / "b", seed=11, **kw)
     generate(tmp_path / "c", seed=12, **kw)

@@ -15,8 +15,14 @@ def _clouds(bag, every=10):
 def test_fields_layout(campus_jackal):
     m = _clouds(campus_jackal)[0]
     fields = [(f.name, f.offset, f.datatype, f.count) for f in m.fields]
-    assert fields == [("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1), ("intensity", 12, 7, 1),
-                      ("ring", 16, 4, 1), ("time", 18, 7, 1)]
+    assert fields == [
+        ("x", 0, 7, 1),
+        ("y", 4, 7, 1),
+        ("z", 8, 7, 1),
+        ("intensity", 12, 7, 1),
+        ("ring", 16, 4, 1),
+        ("time", 18, 7, 1),
+    ]
     assert (m.point_step, m.height, m.is_bigendian, m.is_dense) == (22, 1, False, True)
     assert m.row_step == 22 * m.width and len(m.data) == m.row_step
     assert m.header.frame_id == "velodyne"

@@ -17,8 +17,9 @@ def _rows(path):
 
 
 def test_situations_cover_the_bag(campus_jackal):
-    rows = [r for r in _rows(campus_jackal.parent / "situations.csv")
-            if r["bag"] == campus_jackal.name]
+    rows = [
+        r for r in _rows(campus_jackal.parent / "situations.csv") if r["bag"] == campus_jackal.name
+    ]
     with AnyReader([campus_jackal]) as reader:
         duration_s = reader.duration * 1e-9
     assert rows and rows[0]["t_start_s"] == "0.00"
@@ -38,10 +39,12 @@ def test_situations_cover_the_bag(campus_jackal):
 
 def test_tags_merge_refuse_overwrite_and_no_partials(tmp_path):
     progress = []
-    first = generate(tmp_path, robot="jackal", seconds=4.0, seed=5, camera=False,
-                     progress=progress.append)
-    second = generate(tmp_path, robot="spot", seconds=4.0, seed=5, bags=2, first_id=21,
-                      camera=False)
+    first = generate(
+        tmp_path, robot="jackal", seconds=4.0, seed=5, camera=False, progress=progress.append
+    )
+    second = generate(
+        tmp_path, robot="spot", seconds=4.0, seed=5, bags=2, first_id=21, camera=False
+    )
     assert progress[-1] == 1.0 and all(0 <= p <= 1 for p in progress)
     names = {p.name for p in first + second}
     assert {r["bag"] for r in _rows(tmp_path / "tags.csv")} == names
