@@ -403,7 +403,8 @@ def _summary_json(tables: list[Any]) -> list[dict[str, Any]]:
             "synthetic": t.synthetic,
             "total": clean(asdict(t.total)),
             "per_bag": {b: clean(asdict(s)) for b, s in t.per_bag.items()},
-            "per_label": {k: clean(asdict(s)) for k, s in t.per_label.items()},
+            "per_tag": {k: clean(asdict(s)) for k, s in t.per_tag.items()},
+            "per_situation": {k: clean(asdict(s)) for k, s in t.per_situation.items()},
         }
         for t in tables
     ]
@@ -431,11 +432,18 @@ def print_summary(tables: list[Any], dataset: str) -> None:
             f"[bold]{pct(s.median)}[/]",
         )
         out.print(table)
-        if t.per_label:
-            lt = Table(title=f"{t.planner} per tag / situation{syn}")
-            for c in ("label", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
-                lt.add_column(c, justify="right" if c != "label" else "left", overflow="fold")
-            for lab, s in t.per_label.items():
+        for what, groups in (
+            ("SCAND tag (per bag)", t.per_tag),
+            ("situation (time range)", t.per_situation),
+        ):
+            if not groups:
+                continue
+            lt = Table(title=f"{t.planner} per {what}{syn}")
+            for c in (what.split(" (")[0], "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
+                lt.add_column(
+                    c, justify="left" if c == what.split(" (")[0] else "right", overflow="fold"
+                )
+            for lab, s in groups.items():
                 lt.add_row(lab, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
             out.print(lt)
 

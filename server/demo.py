@@ -6,7 +6,6 @@ ingests it, scores the planners and prints the summary.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -102,5 +101,3 @@ def demo(
     if failed:
         raise typer.Exit(1)
 
-
-__all__ = ["DEMO_PLAN", "Path", "demo"]

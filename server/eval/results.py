@@ -19,7 +19,8 @@ class ScoreRow:
     bag: str
     synthetic: bool
     t_s: float
-    labels: tuple[str, ...]
+    tags: tuple[str, ...]  # SCAND-style, per bag
+    situations: tuple[str, ...]  # time-range labels covering the demonstration
     planner: str
     planner_config_id: int
     hausdorff: float
@@ -37,6 +38,7 @@ def load_scores(
                 Bag.synthetic,
                 Scenario.t_s,
                 Scenario.labels,
+                Bag.tags,
                 PlannerConfig.planner,
                 Score.planner_config_id,
                 Score.hausdorff,
@@ -51,8 +53,18 @@ def load_scores(
         if planner_config_ids is not None:
             q = q.where(Score.planner_config_id.in_(planner_config_ids))  # type: ignore[union-attr]
         return [
-            ScoreRow(sid, bag, bool(syn), t, tuple(labels or ()), p, pcid, h)
-            for sid, bag, syn, t, labels, p, pcid, h in session.exec(q).all()
+            ScoreRow(
+                sid,
+                bag,
+                bool(syn),
+                t,
+                tuple(tags or ()),
+                tuple(x for x in labels or () if x not in set(tags or ())),
+                p,
+                pcid,
+                h,
+            )
+            for sid, bag, syn, t, labels, tags, p, pcid, h in session.exec(q).all()
         ]
 
 
@@ -64,7 +76,8 @@ class SummaryTable:
     planner_config_id: int
     synthetic: bool
     per_bag: dict[str, ComplianceSummary]
-    per_label: dict[str, ComplianceSummary]
+    per_tag: dict[str, ComplianceSummary]
+    per_situation: dict[str, ComplianceSummary]
     total: ComplianceSummary
 
 
@@ -77,13 +90,19 @@ def summary_table(
     for r in mine:
         bags.setdefault(r.bag, []).append(r.hausdorff)
     per_bag = {b: summarise(v, eps=eps, deviation=deviation) for b, v in bags.items()}
-    per_label = breakdown([r.hausdorff for r in mine], [r.labels for r in mine])
+    per_tag = breakdown(
+        [r.hausdorff for r in mine], [r.tags for r in mine], eps=eps, deviation=deviation
+    )
+    per_situation = breakdown(
+        [r.hausdorff for r in mine], [r.situations for r in mine], eps=eps, deviation=deviation
+    )
     planner = mine[0].planner if mine else "?"
     return SummaryTable(
         planner,
         planner_config_id,
         any(r.synthetic for r in mine),
         per_bag,
-        dict(sorted(per_label.items())),
+        per_tag,
+        per_situation,
         summarise([r.hausdorff for r in mine], eps=eps, deviation=deviation),
     )
