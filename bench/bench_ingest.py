@@ -66,7 +66,7 @@ def big_bag(gb: float) -> Path:
         if p.stat().st_size >= gb * 1e9:
             return p
     # VLP-16 at its real 0.2 deg resolution: ~28,800 points (~634 kB) per scan, 10 Hz.
-    seconds = max(60.0, gb * 1e9 / 6.0e6)
+    seconds = max(60.0, gb * 1e9 / 5.0e6)  # ~5.9 MB/s of LZ4-compressed bag at 0.2 deg
     folder = OUT / f"big-{gb:g}"
     print(f"generating a >= {gb:g} GB synthetic bag ({seconds:.0f} s at 0.2 deg) in {folder} ...",
           file=sys.stderr)

@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -64,12 +67,33 @@ class BagArraysWriter:
     def __post_init__(self) -> None:
         self.tmp_dir.mkdir(parents=True, exist_ok=False)
         self._points = (self.tmp_dir / POINTS_FILE).open("wb")
+        # Decoding kernels and file writes release the GIL: one worker thread decodes and
+        # writes scans in order while the main thread reads the bag.
+        self._io = ThreadPoolExecutor(max_workers=1)
+        self._pending: deque[tuple[int, Future[int]]] = deque()
+        self.scan_errors: list[ValueError] = []
 
-    def add_scan(self, t_ns: int, points_cm: np.ndarray) -> None:
-        """Append one scan: (n, 4) int16 x, y, z in centimetres in base_link, intensity."""
+    def add_scan(self, t_ns: int, make_points: Callable[[], np.ndarray]) -> None:
+        """Queue one scan. ``make_points()`` returns (n, 4) int16 x, y, z in centimetres in
+        base_link and intensity; a ``ValueError`` from it skips the scan (see scan_errors)."""
+        self._pending.append((t_ns, self._io.submit(self._decode_write, make_points)))
+        while len(self._pending) > 16:  # bounded memory: at most 16 scans in flight
+            self._collect_one()
+
+    def _decode_write(self, make_points: Callable[[], np.ndarray]) -> int:
+        block = np.ascontiguousarray(make_points(), dtype="<i2")
         assert self._points is not None
-        self._points.write(np.ascontiguousarray(points_cm, dtype="<i2").data)
-        self.n_points += int(points_cm.shape[0])
+        self._points.write(block.data)
+        return int(block.shape[0])
+
+    def _collect_one(self) -> None:
+        t_ns, fut = self._pending.popleft()
+        try:
+            n = fut.result()
+        except ValueError as exc:  # an undecodable cloud: skip it, keep the reason
+            self.scan_errors.append(exc)
+            return
+        self.n_points += n
         self.scan_t_ns.append(t_ns)
         self.scan_offsets.append(self.n_points)
 
@@ -94,9 +118,15 @@ class BagArraysWriter:
         self.people_offsets.append(self.people_offsets[-1] + len(names))
 
     def close(self) -> None:
-        if self._points is not None:
-            self._points.close()
-            self._points = None
+        """Flush the pending writes (raising the first error) and close the points file."""
+        try:
+            while self._pending:
+                self._collect_one()
+        finally:
+            self._io.shutdown(wait=True)
+            if self._points is not None:
+                self._points.close()
+                self._points = None
 
     def finish(self, meta: dict[str, Any]) -> None:
         """Write the small arrays and ``meta.json`` (still in the temporary folder)."""
@@ -142,7 +172,10 @@ class BagArraysWriter:
 
     def abort(self) -> None:
         """Remove everything written so far."""
-        self.close()
+        try:
+            self.close()
+        except OSError:
+            pass  # the folder goes anyway
         shutil.rmtree(self.tmp_dir, ignore_errors=True)
 
 

@@ -17,6 +17,7 @@ import uuid
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,8 @@ from server.data.bag_arrays import (
     BagArraysWriter,
 )
 from server.data.frames import yaw_from_quaternion
-from server.data.pointcloud import PointCloudError, decode_to_base_cm
+from server.data.odometry_wire import ODOMETRY_MD5, parse_odometry
+from server.data.pointcloud import decode_to_base_cm
 from server.data.scenarios import ScenarioParams, build_scenario, extract_scenarios, path_length_m
 from server.data.sidecar import (
     SITUATIONS_FILE,
@@ -110,9 +112,16 @@ def find_bags(paths: Iterable[Path]) -> list[Path]:
     return out
 
 
-def sha256_file(path: Path) -> str:
-    with path.open("rb") as fh:
-        return hashlib.file_digest(fh, "sha256").hexdigest()
+def sha256_file(path: Path, chunk_bytes: int = 16 << 20) -> str:
+    """SHA-256 of a file. Large chunks: hashing and reading release the GIL, and few chunks
+    mean few waits for the GIL when this runs beside the ingest loop."""
+    digest = hashlib.sha256()
+    buf = bytearray(chunk_bytes)
+    view = memoryview(buf)
+    with path.open("rb", buffering=0) as fh:
+        while n := fh.readinto(buf):
+            digest.update(view[:n])
+    return digest.hexdigest()
 
 
 def _stamp_ns(msg: Any, t_bag_ns: int) -> int:
@@ -237,11 +246,11 @@ def _read_bag(
 
         lidar_ids = {c.id for c in lidar_conns}
         odom_ids = {c.id for c in odom_conns}
+        fast_odom_ids = {c.id for c in odom_conns if c.digest == ODOMETRY_MD5}
         joy_ids = {c.id for c in joy_conns}
         people_ids = {c.id for c in people_conns}
         T_base_lidar: dict[str, np.ndarray] = {}
         extrinsics_source: dict[str, str] = {}
-        bad_clouds = 0
         done = 0
         for conn, t_bag, raw in reader.messages(connections=wanted):
             done += 1
@@ -251,6 +260,10 @@ def _read_bag(
             if cid in camera_ids:
                 # Indexed by bag time, not deserialised: the frame is fetched later by time.
                 writer.add_camera(camera_ids[cid], t_bag)
+                continue
+            if cid in fast_odom_ids:
+                stamp, x, y, yaw, v, w = parse_odometry(raw)
+                writer.add_odom(stamp if stamp > 0 else t_bag, x, y, yaw, v, w)
                 continue
             msg = reader.deserialize(raw, conn.msgtype)
             if cid in odom_ids:
@@ -274,16 +287,12 @@ def _read_bag(
                     else:
                         extrinsics_source[frame] = "tf"
                     T_base_lidar[frame] = T
-                try:
-                    points_cm = decode_to_base_cm(
-                        msg, T_base_lidar[frame], POINT_SCALE_M, POINT_LIMIT_M
-                    )
-                except PointCloudError as exc:
-                    bad_clouds += 1
-                    if bad_clouds == 1:
-                        warnings.append(f"{lidar_topic}: skipped undecodable cloud(s): {exc}")
-                    continue
-                writer.add_scan(_stamp_ns(msg, t_bag), points_cm)
+                writer.add_scan(
+                    _stamp_ns(msg, t_bag),
+                    partial(
+                        decode_to_base_cm, msg, T_base_lidar[frame], POINT_SCALE_M, POINT_LIMIT_M
+                    ),
+                )
             elif cid in joy_ids:
                 writer.add_joy(_stamp_ns(msg, t_bag), np.asarray(msg.axes), np.asarray(msg.buttons))
             elif cid in people_ids:
@@ -293,8 +302,13 @@ def _read_bag(
                     dtype=np.float32,
                 ).reshape(-1, 4)
                 writer.add_people(_stamp_ns(msg, t_bag), names, xyv)
-        if bad_clouds > 1:
-            warnings.append(f"{lidar_topic}: {bad_clouds} clouds skipped in all")
+        writer.close()
+        if writer.scan_errors:
+            n_bad = len(writer.scan_errors)
+            warnings.append(
+                f"{lidar_topic}: skipped {n_bad} undecodable cloud(s); "
+                f"first: {writer.scan_errors[0]}"
+            )
         if len(writer.odom_t_ns) < 2:
             raise IngestError(f"{path}: no odometry: {odom_topic} has fewer than 2 messages")
         return {

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 
 # sensor_msgs/PointField datatype constants -> numpy base type.
 POINTFIELD_DTYPES: dict[int, str] = {
@@ -110,6 +111,38 @@ def decode_xyzi(msg: Any) -> np.ndarray:
     return out if finite.all() else out[finite]
 
 
+@njit(cache=True, nogil=True)
+def _to_base_cm_kernel(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    inten: np.ndarray,
+    has_intensity: bool,
+    R: np.ndarray,
+    t: np.ndarray,
+    lim: float,
+    out: np.ndarray,
+) -> int:
+    """One pass over (possibly strided) little-endian fields; float32 arithmetic in the same
+    order as the numpy path, so both give identical results. Returns the points kept."""
+    m = 0
+    for k in range(x.shape[0]):
+        xv, yv, zv = x[k], y[k], z[k]
+        if not (np.isfinite(xv) and np.isfinite(yv) and np.isfinite(zv)):
+            continue
+        b0 = xv * R[0, 0] + R[0, 1] * yv + R[0, 2] * zv + t[0]
+        b1 = xv * R[1, 0] + R[1, 1] * yv + R[1, 2] * zv + t[1]
+        b2 = xv * R[2, 0] + R[2, 1] * yv + R[2, 2] * zv + t[2]
+        if abs(b0) >= lim or abs(b1) >= lim or abs(b2) >= lim:
+            continue
+        out[m, 0] = np.int16(np.rint(b0))
+        out[m, 1] = np.int16(np.rint(b1))
+        out[m, 2] = np.int16(np.rint(b2))
+        out[m, 3] = np.int16(min(max(inten[k], 0), 32767)) if has_intensity else 0
+        m += 1
+    return m
+
+
 def decode_to_base_cm(
     msg: Any, T_base_sensor: np.ndarray, scale_m: float, limit_m: float
 ) -> np.ndarray:
@@ -117,27 +150,46 @@ def decode_to_base_cm(
     ``scale_m`` and intensity (clipped to 0..32767).
 
     Reads the fields straight from the message buffer (strided views, no float copy of the
-    cloud); drops non-finite points and points beyond ``limit_m``.
+    cloud); drops non-finite points and points beyond ``limit_m``. Little-endian float32
+    x, y, z (the Velodyne driver's layout) take a compiled single pass; any other layout the
+    vectorised numpy path, with identical results.
     """
     pts = cloud_points(msg)
     names = pts.dtype.names or ()
     _require_xyz(names)
+    R = (np.asarray(T_base_sensor[:3, :3], dtype=np.float64) / scale_m).astype(np.float32)
+    t = (np.asarray(T_base_sensor[:3, 3], dtype=np.float64) / scale_m).astype(np.float32)
+    lim = np.float32(limit_m / scale_m)
+    fields = [pts.dtype.fields[a][0] for a in ("x", "y", "z")]
+    inten_dt = pts.dtype.fields["intensity"][0] if "intensity" in names else None
+    if all(f == np.dtype("<f4") for f in fields) and (
+        inten_dt is None or (inten_dt.isnative and inten_dt.kind in "fiu" and not inten_dt.shape)
+    ):
+        out = np.empty((pts.shape[0], 4), dtype="<i2")
+        inten = pts["intensity"] if inten_dt is not None else pts["x"]
+        m = _to_base_cm_kernel(
+            pts["x"], pts["y"], pts["z"], inten, inten_dt is not None, R, t, lim, out
+        )
+        return out[:m]
+    return _to_base_cm_numpy(pts, names, R, t, lim)
+
+
+def _to_base_cm_numpy(
+    pts: np.ndarray, names: tuple[str, ...], R: np.ndarray, t: np.ndarray, lim: np.float32
+) -> np.ndarray:
     finite = np.isfinite(pts["x"] + pts["y"] + pts["z"])
     if not finite.all():
         pts = pts[finite]
-    xyz = (pts["x"], pts["y"], pts["z"])
+    xyz = [pts[a].astype(np.float32, copy=False) for a in ("x", "y", "z")]
     n = pts.shape[0]
-    R = np.asarray(T_base_sensor[:3, :3], dtype=np.float64) / scale_m
-    t = np.asarray(T_base_sensor[:3, 3], dtype=np.float64) / scale_m
     out = np.empty((n, 4), dtype="<i2")
     v = np.empty(n, dtype=np.float32)
     keep: np.ndarray | None = None
-    lim = limit_m / scale_m
     for r in range(3):
-        np.multiply(xyz[0], np.float32(R[r, 0]), out=v)
-        v += np.float32(R[r, 1]) * xyz[1]
-        v += np.float32(R[r, 2]) * xyz[2]
-        v += np.float32(t[r])
+        np.multiply(xyz[0], R[r, 0], out=v)
+        v += R[r, 1] * xyz[1]
+        v += R[r, 2] * xyz[2]
+        v += t[r]
         if n and np.abs(v).max() >= lim:
             inside = np.abs(v) < lim
             keep = inside if keep is None else keep & inside

@@ -9,6 +9,13 @@ integrate forces; they sway a few centimetres around their spot.
 Two hard guards keep the generated data physically valid whatever the forces do: a walker is
 projected out of any wall it would penetrate and out of the robot's footprint (a real person
 steps aside; a simulated one must not tunnel).
+
+Forces alone can balance out: a walker head-on with the stopped robot in a corridor, or one
+pressed against a wall, would stand still forever (and the robot waiting for it with it). So a
+walker that has made no progress towards its waypoint for ``sidestep_after_s`` steps aside
+(its desired direction turns away from the robot, or to its right), and one still stuck after
+``give_up_after_s`` gives that waypoint up (the last one: it leaves the scene). While stepping
+aside it also keeps less distance from the robot, squeezing past it in a narrow corridor.
 """
 
 from __future__ import annotations
@@ -34,6 +41,11 @@ class SocialForceParams:
     waypoint_reach_m: float = 0.7
     wall_guard_m: float = 0.03  # extra clearance enforced by the wall projection
     robot_guard_m: float = 0.12  # extra clearance enforced by the robot projection
+    progress_m: float = 0.3  # getting this much closer to the waypoint counts as progress
+    sidestep_after_s: float = 1.5  # no progress this long: step aside
+    sidestep_deg: float = 60.0  # how far the desired direction turns when stepping aside
+    give_up_after_s: float = 8.0  # no progress this long: skip the waypoint / leave
+    squeeze_robot_factor: float = 0.35  # robot repulsion while stepping aside
 
 
 @dataclass
@@ -75,6 +87,8 @@ class Crowd:
                 self.wps[k, : len(s.waypoints)] = s.waypoints
                 self.n_wp[k] = len(s.waypoints)
         self.wp_idx = np.zeros(n, dtype=int)
+        self.best_d = np.full(n, np.inf)  # closest approach to the current waypoint so far
+        self.stall_s = np.zeros(n)  # time since the last progress towards it
         self.active = np.zeros(n, dtype=bool)
         self.done = np.zeros(n, dtype=bool)
         self.phase = (self.pid * 2.399) % (2 * np.pi)  # golden-angle phases: deterministic sway
@@ -116,9 +130,33 @@ class Crowd:
         dist_t = np.linalg.norm(to_t, axis=1)
         reached = dist_t < p.waypoint_reach_m
         last = self.wp_idx[wk] >= self.n_wp[wk] - 1
-        finished = reached & last
-        self.wp_idx[wk] = np.where(reached & ~last, self.wp_idx[wk] + 1, self.wp_idx[wk])
+        # Progress bookkeeping: stuck walkers step aside, then give the waypoint up.
+        better = dist_t < self.best_d[wk] - p.progress_m
+        self.best_d[wk] = np.where(better, dist_t, self.best_d[wk])
+        stall = np.where(better, 0.0, self.stall_s[wk] + dt_s)
+        give_up = stall > p.give_up_after_s
+        finished = (reached | give_up) & last
+        advance = (reached | give_up) & ~last
+        self.wp_idx[wk] = np.where(advance, self.wp_idx[wk] + 1, self.wp_idx[wk])
+        self.best_d[wk] = np.where(advance, np.inf, self.best_d[wk])
+        self.stall_s[wk] = np.where(advance | give_up, 0.0, stall)
         e = to_t / np.maximum(dist_t, 1e-9)[:, None]
+        aside = self.stall_s[wk] > p.sidestep_after_s
+        if np.any(aside):
+            # Turn away from the robot (to the right when it is dead ahead or far away).
+            nl = np.column_stack([-e[:, 1], e[:, 0]])
+            rel = robot_xy - pos
+            near = np.hypot(*rel.T) < self.radius[wk] + robot_radius_m + 2.0
+            robot_right = np.einsum("ij,ij->i", rel, nl) < -0.05
+            side = np.where(near & robot_right, 1.0, -1.0)  # +1: to the walker's left
+            a = np.deg2rad(p.sidestep_deg)
+            e_side = np.cos(a) * e + np.sin(a) * side[:, None] * nl
+            # Next to the robot: walk round it (tangent to it, on the chosen side).
+            ru_w = -rel / np.maximum(np.hypot(*rel.T), 1e-9)[:, None]
+            tan = np.column_stack([-ru_w[:, 1], ru_w[:, 0]])
+            tan *= np.where(np.einsum("ij,ij->i", tan, side[:, None] * nl) < 0, -1.0, 1.0)[:, None]
+            e_side = np.where(near[:, None], tan, e_side)
+            e = np.where(aside[:, None], e_side, e)
         force = (self.v0[wk, None] * e - vel) / p.tau_s
 
         # Person–person (all active people push walkers), anisotropic.
@@ -137,7 +175,9 @@ class Crowd:
         rd = pos - robot_xy
         rn = np.linalg.norm(rd, axis=1)
         ru = rd / np.maximum(rn, 1e-9)[:, None]
-        force += (p.a_robot_mps2 * np.exp((self.radius[wk] + robot_radius_m - rn) / p.b_robot_m))[
+        # A walker stepping aside squeezes past (closer than it would choose to otherwise).
+        a_robot = np.where(aside, p.a_robot_mps2 * p.squeeze_robot_factor, p.a_robot_mps2)
+        force += (a_robot * np.exp((self.radius[wk] + robot_radius_m - rn) / p.b_robot_m))[
             :, None
         ] * ru
 

@@ -240,3 +240,22 @@ def test_lidar_missing_frame_id_defaults(engine, home: Path, tmp_path: Path, rob
     [o] = ingest_paths([bag], "t", engine=engine, home=home, opts=IngestOptions(robot=robot))
     assert o.status == "ingested"
     assert rows(engine, Bag)[0].n_scans == 1
+
+
+def test_undecodable_cloud_is_skipped_with_a_warning(engine, home: Path, tmp_path: Path) -> None:
+    msgs = straight_drive(600)
+    for k in range(10):
+        t = BASE_NS + k * 100_000_000
+        pts = wall_cloud(16)
+        if k == 4:  # no z field
+            pts = np.zeros(16, dtype=[("x", "<f4"), ("y", "<f4"), ("intensity", "<f4")])
+        msgs.append(Msg("/velodyne_points", t, pointcloud(t, pts)))
+    bag = write_bag(tmp_path / "A_Jackal_T_T_Mon_Dec_14_1.bag", msgs)
+    [o] = ingest_paths([bag], "t", engine=engine, home=home)
+    assert o.status == "ingested"
+    assert any("skipped 1 undecodable cloud" in w and "no 'z' field" in w for w in o.warnings)
+    b = rows(engine, Bag)[0]
+    assert b.n_scans == 9
+    arrays = BagArrays(home / b.arrays_dir)
+    assert arrays.scan_offsets.tolist() == [16 * k for k in range(10)]
+    assert BASE_NS + 400_000_000 not in arrays.scan_t_ns.tolist()

@@ -115,3 +115,48 @@ def test_decode_to_base_cm_rounds_and_drops_far_and_nan_points() -> None:
     q = decode_to_base_cm(roundtrip(pointcloud(0, pts)), T, 0.01, 327.0)
     assert q.dtype == np.int16
     np.testing.assert_array_equal(q, [[-191, 100, -10, 17], [10, 0, 40, 300]])
+
+
+@pytest.mark.parametrize(
+    "layout", ["velodyne", "reordered", "big_endian", "float64", "no_intensity"]
+)
+def test_compiled_and_numpy_paths_agree(layout: str) -> None:
+    from server.data.pointcloud import _to_base_cm_numpy, cloud_points, decode_to_base_cm
+
+    dts = {
+        "velodyne": XYZIRT,
+        "reordered": np.dtype(
+            {
+                "names": ["intensity", "z", "y", "x"],
+                "formats": ["<u1", "<f4", "<f4", "<f4"],
+                "offsets": [0, 1, 5, 9],
+                "itemsize": 15,
+            }
+        ),
+        "big_endian": np.dtype([("x", ">f4"), ("y", ">f4"), ("z", ">f4"), ("intensity", ">f4")]),
+        "float64": np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("intensity", "<f8")]),
+        "no_intensity": np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")]),
+    }
+    rng = np.random.default_rng(3)
+    pts = np.zeros(500, dtype=dts[layout])
+    for a in ("x", "y", "z"):
+        pts[a] = rng.normal(scale=20, size=500)
+    pts["x"][7] = np.nan
+    pts["y"][9] = 500.0
+    if "intensity" in pts.dtype.names:
+        pts["intensity"] = rng.integers(0, 255, size=500)
+    T = np.eye(4)
+    T[:3, :3] = [[0.8, -0.6, 0], [0.6, 0.8, 0], [0, 0, 1]]
+    T[:3, 3] = [0.22, 0.0, 0.38]
+    msg = roundtrip(pointcloud(0, pts))
+    got = decode_to_base_cm(msg, T, 0.01, 327.0)
+    R = (T[:3, :3] / 0.01).astype(np.float32)
+    t = (T[:3, 3] / 0.01).astype(np.float32)
+    cp = cloud_points(msg)
+    ref = _to_base_cm_numpy(cp, cp.dtype.names, R, t, np.float32(32700.0))
+    np.testing.assert_array_equal(got, ref)
+    assert got.shape[0] == 498
+    # And both are right to the centimetre.
+    keep = np.isfinite(pts["x"]) & (np.abs(pts["y"]) < 300)
+    xyz = np.column_stack([pts[a][keep] for a in ("x", "y", "z")]).astype(np.float64)
+    np.testing.assert_allclose(got[:, :3] * 0.01, xyz @ T[:3, :3].T + T[:3, 3], atol=0.0051 + 1e-4)
