@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
@@ -370,7 +372,6 @@ def score(
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise _fail(f"{path}: cannot read JSON ({exc})") from exc
-    import numpy as np
 
     try:
         xy = np.asarray(data, dtype=np.float64)
@@ -448,6 +449,42 @@ def print_summary(tables: list[Any], dataset: str) -> None:
             out.print(lt)
 
 
+def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:
+    """PlannerSpecs from `--planners a,b`, `--set [planner.]key=value` and `--config FILE`.
+
+    An unprefixed key goes to every listed planner that has such a parameter.
+    """
+    import dataclasses
+
+    from server.eval.evaluate import PlannerSpec
+    from server.planners.registry import PlannerError, available_planners, parse_set
+
+    names = [p.strip() for p in planners.split(",") if p.strip()]
+    if not names:
+        raise PlannerError("--planners is empty")
+    found = available_planners()
+    unknown = [n for n in names if n not in found]
+    if unknown:
+        raise PlannerError(
+            f"unknown planner(s) {', '.join(unknown)} (available: {', '.join(found)})"
+        )
+    pairs = parse_set(set_)
+    fields = {n: {f.name for f in dataclasses.fields(found[n].Config)} for n in names}
+    for key in pairs:
+        if "." not in key and not any(key in f for f in fields.values()):
+            raise PlannerError(f"--set {key}: none of {', '.join(names)} has a parameter '{key}'")
+        if "." in key and key.split(".", 1)[0] not in names:
+            raise PlannerError(
+                f"--set {key}: planner '{key.split('.', 1)[0]}' is not in --planners"
+            )
+    specs = []
+    for n in names:
+        ov = {k: v for k, v in pairs.items() if "." not in k and k in fields[n]}
+        ov.update({k.split(".", 1)[1]: v for k, v in pairs.items() if k.startswith(n + ".")})
+        specs.append(PlannerSpec(n, tuple(sorted(ov.items())), config))
+    return specs
+
+
 @app.command()
 def evaluate(
     dataset: Annotated[str, typer.Option(help="Dataset name.")],
@@ -460,6 +497,10 @@ def evaluate(
             "--set", help="Planner parameter override key=value (or planner.key=value); repeatable."
         ),
     ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(help="YAML/JSON planner parameters (`key: value`, or a section per planner)."),
+    ] = None,
     jobs: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:
@@ -469,24 +510,16 @@ def evaluate(
     stopped. The summary gives, per bag, the scenario count and the % of scenarios with
     Hausdorff ≤ 1 m (compliant, the paper's ε) and > 3 m (significant deviation).
     """
-    from server.eval.evaluate import EvaluateError, PlannerSpec
+    from server.eval.evaluate import EvaluateError
     from server.eval.evaluate import evaluate as run_evaluate
     from server.eval.results import load_scores, summary_table
-    from server.planners.registry import PlannerError, parse_set
+    from server.planners.registry import PlannerError
     from server.settings import get_settings
 
-    names = [p.strip() for p in planners.split(",") if p.strip()]
-    if not names:
-        raise _fail("--planners is empty")
     try:
-        pairs = parse_set(set_ or [])
+        specs = _planner_specs(planners, set_ or [], config)
     except PlannerError as exc:
         raise _fail(str(exc)) from exc
-    specs = []
-    for n in names:
-        ov = {k.split(".", 1)[1]: v for k, v in pairs.items() if k.startswith(n + ".")}
-        ov.update({k: v for k, v in pairs.items() if "." not in k})
-        specs.append(PlannerSpec(n, tuple(sorted(ov.items()))))
     engine = _db()
     t0 = time.perf_counter()
     with _progress() as prog:
@@ -537,6 +570,115 @@ def evaluate(
 
 
 # ----------------------------------------------------------------------------------- planners
+def _json_float(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else v
+
+
+@app.command()
+def plan(
+    scenario: Annotated[int, typer.Option(help="Scenario id (see `sidewalk scenarios`).")],
+    planner: Annotated[
+        str, typer.Option(help="Planner name (see `sidewalk planners`).")
+    ] = "straight_line",
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="Parameter override key=value; repeatable.")
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML/JSON planner parameters.")] = None,
+    png: Annotated[
+        Path | None,
+        typer.Option(
+            help="Write a bird's-eye view (PNG, or SVG by suffix): costmap, people, demonstration (green), plan (red)."
+        ),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print JSON (the stable machine interface).")
+    ] = False,
+) -> None:
+    """Run one planner on one scenario now (nothing is stored).
+
+    JSON: {"scenario", "planner", "config_hash", "path_robot": [[x, y], ...] (robot frame at t),
+    "hausdorff", "compliant", "duration_s", "failed"}. Example:
+
+        sidewalk plan --scenario 42 --planner straight_line --json --png s42.png
+    """
+    from server.data.queries import load_scenario
+    from server.eval.evaluate import score_path
+    from server.planners.base import config_hash
+    from server.planners.registry import PlannerError, make_planner
+
+    try:
+        [spec] = _planner_specs(planner, set_ or [], config)
+        p = make_planner(spec.name, dict(spec.overrides), spec.config_file)
+    except PlannerError as exc:
+        raise _fail(str(exc)) from exc
+    engine = _db()
+    try:
+        sc = load_scenario(engine, scenario)
+    except LookupError as exc:
+        raise _fail(str(exc)) from exc
+    result = p.plan(sc)
+    s = score_path(result.path_robot, sc.demo_robot)
+    h = float(s["hausdorff"])  # type: ignore[arg-type]
+    if png is not None:
+        from server.eval.bev import render_bev
+
+        render_bev(sc, {planner: result}, png, scores={planner: h})
+    data = {
+        "scenario": scenario,
+        "planner": planner,
+        "config_hash": config_hash(planner, p.config),
+        "path_robot": np.asarray(result.path_robot).round(4).tolist(),
+        "hausdorff": _json_float(h),
+        "compliant": h <= 1.0,
+        "duration_s": result.duration_s,
+        "failed": len(result.path_robot) == 0,
+        "synthetic": sc.synthetic,
+    }
+    if as_json:
+        _print_json(data)
+        return
+    syn = " (SYNTHETIC data)" if sc.synthetic else ""
+    out.print(
+        f"{planner} on scenario {scenario}{syn}: {len(result.path_robot)} points, "
+        f"Hausdorff {h:.3f} m ({'compliant' if h <= 1.0 else 'not compliant'}), "
+        f"{result.duration_s * 1e3:.1f} ms" + (f"; view: {png}" if png else ""),
+        highlight=False,
+    )
+
+
+@app.command()
+def report(
+    dataset: Annotated[str, typer.Option(help="Dataset name.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the report (created).")],
+    planners: Annotated[
+        str | None, typer.Option(help="Only these planners (comma-separated); default all scored.")
+    ] = None,
+    eps: Annotated[float, typer.Option(help="Compliance threshold (m).")] = 1.0,
+    deviation: Annotated[float, typer.Option(help="Significant-deviation threshold (m).")] = 3.0,
+) -> None:
+    """Write the case-study report: CDF figure (PNG, SVG), tables, per-scenario CSV and Parquet.
+
+    The figure is the paper's: % of scenarios whose Hausdorff distance to the demonstration is
+    below a threshold, one curve per planner. Everything is labelled SYNTHETIC when the data is.
+    """
+    from server.eval.report import write_report
+    from server.eval.results import load_scores
+
+    engine = _db()
+    rows = load_scores(engine, dataset)
+    if planners:
+        keep = {p.strip() for p in planners.split(",") if p.strip()}
+        rows = [r for r in rows if r.planner in keep]
+    try:
+        files = write_report(rows, dataset, out_dir, eps=eps, deviation=deviation)
+    except ValueError as exc:
+        raise _fail(str(exc)) from exc
+    for f in files.files:
+        out.print(str(f), highlight=False)
+    if files.synthetic:
+        err.print("note: SYNTHETIC data (generated bags); the report says so.", highlight=False)
+
+
 @app.command("planners")
 def planners_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,

@@ -126,3 +126,58 @@ def test_help_everywhere(cmd: str) -> None:
     res = run(cmd, "--help")
     assert res.exit_code == 0
     assert "Usage" in res.stdout
+
+
+def test_plan_json_and_png(ingested: Path, tmp_path: Path) -> None:
+    sc = json.loads(run("scenarios", "--dataset", "d", "--json", "--limit", "1").stdout)[0]
+    png = tmp_path / "view.png"
+    res = run(
+        "plan",
+        "--scenario",
+        str(sc["id"]),
+        "--planner",
+        "straight_line",
+        "--set",
+        "spacing_m=0.5",
+        "--json",
+        "--png",
+        str(png),
+    )
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    path = np.array(out["path_robot"])
+    assert path.shape[1] == 2 and np.linalg.norm(np.diff(path, axis=0), axis=1).max() <= 0.5 + 1e-6
+    np.testing.assert_allclose(path[-1], sc["goal_robot"], atol=1e-3)
+    # Point-set distance: 0.5 m spacing leaves demonstration points up to 0.25 m from the path.
+    assert 0.2 < out["hausdorff"] <= 0.25 + 1e-6
+    assert out["compliant"] is True and out["failed"] is False
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_rejects_unknown_parameter(ingested: Path) -> None:
+    res = run("plan", "--scenario", "1", "--set", "speed=3")
+    assert res.exit_code == 2 and "speed" in res.stderr
+
+
+def test_report_files(ingested: Path, tmp_path: Path) -> None:
+    run("evaluate", "--dataset", "d")
+    run("evaluate", "--dataset", "d", "--set", "spacing_m=1.0")
+    out_dir = tmp_path / "rep"
+    res = run("report", "--dataset", "d", "--out", str(out_dir))
+    assert res.exit_code == 0, res.output
+    for name in ("cdf.png", "cdf.svg", "summary.csv", "summary.md", "scores.csv", "scores.parquet"):
+        assert (out_dir / name).stat().st_size > 0
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out_dir / "scores.parquet")
+    n = len(json.loads(run("scenarios", "--dataset", "d", "--json").stdout))
+    assert table.num_rows == 2 * n  # two configs of one planner
+    assert set(table.column("planner").to_pylist()) == {"straight_line#1", "straight_line#2"}
+    assert json.loads(table.schema.metadata[b"sidewalk"])["synthetic"] is False
+    summary = (out_dir / "summary.csv").read_text().splitlines()
+    assert summary[0].startswith("planner,group,label,scenarios,pct_le_1m,pct_gt_3m")
+
+
+def test_report_without_scores(ingested: Path, tmp_path: Path) -> None:
+    res = run("report", "--dataset", "d", "--out", str(tmp_path / "r"))
+    assert res.exit_code == 2 and "no scores yet" in res.stderr

@@ -7,6 +7,7 @@ scenarios so a worker opens each bag's arrays once.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -38,6 +39,7 @@ class PlannerSpec:
 
     name: str
     overrides: tuple[tuple[str, Any], ...] = ()
+    config_file: Path | None = None  # YAML/JSON parameters, applied before the overrides
 
 
 @dataclass
@@ -60,8 +62,13 @@ class _Work:
     config: dict[str, Any]
 
 
-def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float]:
-    """The paper's metric plus the secondary ones for a planned path against a demonstration."""
+def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float | None]:
+    """The paper's metric plus the secondary ones for a planned path against a demonstration.
+
+    A failed plan (no points) scores Hausdorff = inf: never compliant, always a deviation.
+    """
+    if len(path_robot) == 0:
+        return {"hausdorff": math.inf, "frechet": None, "ade": None, "fde": None}
     ade, fde = ade_fde(path_robot, demo_robot)
     return {
         "hausdorff": hausdorff(path_robot, demo_robot),
@@ -124,7 +131,7 @@ def evaluate(
             raise EvaluateError(msg)
         dataset_id = ds.id
     for spec in planners:
-        planner = make_planner(spec.name, dict(spec.overrides))
+        planner = make_planner(spec.name, dict(spec.overrides), spec.config_file)
         t_start = time.perf_counter()
         with Session(engine) as session:
             pc = planner_config_row(session, spec.name, planner.config)

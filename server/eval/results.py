@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.db.models import Bag, Dataset, PlannerConfig, Scenario, Score
 from server.eval.compliance import ComplianceSummary, breakdown, summarise
@@ -24,6 +24,10 @@ class ScoreRow:
     planner: str
     planner_config_id: int
     hausdorff: float
+    frechet: float | None
+    ade: float | None
+    fde: float | None
+    duration_s: float
 
 
 def load_scores(
@@ -33,39 +37,44 @@ def load_scores(
     with Session(engine) as session:
         q = (
             select(
-                Score.scenario_id,
-                Bag.file_name,
-                Bag.synthetic,
+                Score,
                 Scenario.t_s,
                 Scenario.labels,
+                Bag.file_name,
+                Bag.synthetic,
                 Bag.tags,
                 PlannerConfig.planner,
-                Score.planner_config_id,
-                Score.hausdorff,
             )
             .join(Scenario, Score.scenario_id == Scenario.id)
             .join(Bag, Scenario.bag_id == Bag.id)
             .join(Dataset, Bag.dataset_id == Dataset.id)
             .join(PlannerConfig, Score.planner_config_id == PlannerConfig.id)
             .where(Dataset.name == dataset)
-            .order_by(Bag.id, Scenario.k)
+            .order_by(Bag.id, Scenario.k, Score.planner_config_id)
         )
         if planner_config_ids is not None:
-            q = q.where(Score.planner_config_id.in_(planner_config_ids))  # type: ignore[union-attr]
-        return [
-            ScoreRow(
-                sid,
-                bag,
-                bool(syn),
-                t,
-                tuple(tags or ()),
-                tuple(x for x in labels or () if x not in set(tags or ())),
-                p,
-                pcid,
-                h,
+            q = q.where(col(Score.planner_config_id).in_(planner_config_ids))
+        out = []
+        for sc, t_s, labels, bag, syn, tags, planner in session.exec(q).all():
+            tag_set = set(tags or ())
+            out.append(
+                ScoreRow(
+                    scenario_id=sc.scenario_id,
+                    bag=bag,
+                    synthetic=bool(syn),
+                    t_s=t_s,
+                    tags=tuple(tags or ()),
+                    situations=tuple(x for x in labels or () if x not in tag_set),
+                    planner=planner,
+                    planner_config_id=sc.planner_config_id,
+                    hausdorff=sc.hausdorff,
+                    frechet=sc.frechet,
+                    ade=sc.ade,
+                    fde=sc.fde,
+                    duration_s=sc.duration_s,
+                )
             )
-            for sid, bag, syn, t, labels, tags, p, pcid, h in session.exec(q).all()
-        ]
+        return out
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,9 @@ Rules, in the order they shape the command:
   a doorway and pulls right while somebody is coming through; creeps round blind corners and
   takes them wide; slows for curvature and stops at the end of its lane.
 - After waiting a long time the clearances shrink slowly, as a human would eventually ask
-  people to let it through; nothing ever lets it get closer than an emergency margin.
+  people to let it through, and after ``nudge_after_s`` blocked it edges forward towards
+  whoever blocks it (down to ``nudge_gap_m``) so they step aside — waiting is never for
+  ever; nothing ever lets it get closer than an emergency margin.
 """
 
 from __future__ import annotations
@@ -53,6 +55,8 @@ class DemonstratorParams:
     blind_before_m: float = 6.0
     blind_after_m: float = 2.0
     emergency_gap_m: float = 0.35
+    nudge_after_s: float = 6.0  # blocked this long: edge forward to signal "let me through"
+    nudge_gap_m: float = 0.8  # the closest it edges up to (surface gap)
     lat_accel_mps2: float = 0.8
 
 
@@ -213,10 +217,14 @@ class Demonstrator:
             if len(front):
                 j = front[np.argmin(ds[front])]
                 room = ds[j] - r_sum[j]
+                wait_gap = p.wait_gap_m
+                if self.t_blocked_s > p.nudge_after_s:
+                    wait_gap = max(p.nudge_gap_m,
+                                   wait_gap - 0.25 * (self.t_blocked_s - p.nudge_after_s))
                 if v_s[j] > 0.2:
                     v_des = min(v_des, v_s[j] + 0.7 * (room - p.follow_gap_m))
                 else:
-                    v_des = min(v_des, 0.7 * (room - p.wait_gap_m))
+                    v_des = min(v_des, 0.7 * (room - wait_gap))
         if patient and len(near):
             g_cross = r_sum + 0.6
             crossing = (np.abs(v_l) > 0.35) & (ds > -0.3) & (ds < 9.0) & (np.abs(l_p) < 7.0)

@@ -74,7 +74,7 @@ def simulate_bag(
     cam_every = int(round(rates.odom_hz / cam_spec.rate_hz))
 
     route = build_route(scene, rng(1), 1.3 * robot.v_cruise_mps * seconds + 60.0)
-    plans, scripts = plan_situations(route, scene.family, rng(2), robot)
+    plans, scripts = plan_situations(route, scene.family, rng(2), robot, scene)
     crowd = Crowd(scripts, SocialForceParams())
     v_cruise = robot.v_cruise_mps * float(rng(3).uniform(0.93, 1.07))
     demo = Demonstrator(route, robot, v_cruise, DemonstratorParams())

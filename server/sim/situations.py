@@ -11,7 +11,9 @@ positive left of the robot's direction of travel):
 - ``frontal_approach``: one walker comes head-on near the centreline, slightly on the robot's
   side, so the robot must move right and slow to keep its clearance.
 - ``intersection``: at a straight-through crossing, one or two walkers cross on the
-  perpendicular walkway timed to reach the robot's lane with it; the robot yields.
+  perpendicular walkway timed to reach the robot's lane with it; the robot yields. At a
+  T-junction (a lab corridor along the outer wall) they come out of the side corridor, cross
+  and turn towards the robot on its left.
 - ``with_traffic``: a few walkers ahead, spread across the walkway, going the robot's way a
   little slower; the robot follows instead of weaving through them.
 - ``against_traffic``: a stream of walkers on the left half coming towards the robot.
@@ -26,6 +28,10 @@ positive left of the robot's direction of travel):
 - ``large_crowd``: a dozen or more walkers in both directions plus a few crossing.
 - ``blind_corner``: a turn around a building/room corner with someone coming round it
   towards the robot; the robot slows, takes the corner wide and gives way.
+
+Walkers' straight paths never leave the walkway network: in the lab the grid is closed by an
+outer wall, so paths are cut where the corridors end (a walker sent behind a wall would push
+against it for ever, and the robot would wait for it).
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ import numpy as np
 
 from server.sim.config import RobotSpec
 from server.sim.route import Lane, Route, RouteFeature
+from server.sim.scene import Node, Scene
 from server.sim.social_force import PedestrianScript
 
 OPEN = "open_sidewalk"
@@ -96,8 +103,10 @@ class SituationPlan:
 class _Stager:
     """Builds pedestrian scripts with consistent ids and lane-relative placement."""
 
-    def __init__(self, lane: Lane, rng: np.random.Generator, robot: RobotSpec) -> None:
-        self.lane, self.rng, self.robot = lane, rng, robot
+    def __init__(
+        self, lane: Lane, rng: np.random.Generator, robot: RobotSpec, scene: Scene | None = None
+    ) -> None:
+        self.lane, self.rng, self.robot, self.scene = lane, rng, robot, scene
         self.scripts: list[PedestrianScript] = []
         self.v_exp = 0.9 * robot.v_cruise_mps  # expected robot speed for timing encounters
 
@@ -142,16 +151,39 @@ class _Stager:
             )
         )
 
+    def reach(self, node: Node, d) -> float:
+        """How far one can walk straight from ``node`` along grid direction ``d`` on walkways.
+
+        Off the grid a campus walker steps onto open ground (no limit); a lab one meets the
+        outer wall. Without a scene there is no limit either.
+        """
+        scene = self.scene
+        if scene is None:
+            return np.inf
+        step = (int(round(d[0])), int(round(d[1])))
+        reach, cur = 0.0, node
+        while True:
+            nxt = (cur[0] + step[0], cur[1] + step[1])
+            if not (0 <= nxt[0] < scene.nx and 0 <= nxt[1] < scene.ny):
+                return reach if scene.family == "lab" else np.inf
+            reach += float(np.hypot(*(scene.node_xy(nxt) - scene.node_xy(cur))))
+            cur = nxt
+
     def walker_speed(self) -> float:
         return float(np.clip(self.rng.normal(1.3, 0.15), 1.0, 1.6))
 
 
 def plan_situations(
-    route: Route, family: str, rng: np.random.Generator, robot: RobotSpec
+    route: Route, family: str, rng: np.random.Generator, robot: RobotSpec,
+    scene: Scene | None = None,
 ) -> tuple[list[SituationPlan], list[PedestrianScript]]:
-    """Place situations along the lane and script their pedestrians."""
+    """Place situations along the lane and script their pedestrians.
+
+    ``scene`` (the route's) bounds walkers' paths to the walkways that exist; always pass it
+    for the lab, whose corridors end at an outer wall.
+    """
     lane = route.lane
-    st = _Stager(lane, rng, robot)
+    st = _Stager(lane, rng, robot, scene)
     deck = list(MID_CAMPUS if family == "campus" else MID_LAB)
     rng.shuffle(deck)
     deck_k = 0
@@ -219,15 +251,23 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
         node = np.asarray(f.centre_xy)
         d_in = np.asarray(f.dir_in, dtype=float)
         perp = np.array([-d_in[1], d_in[0]]) * (1 if rng.random() < 0.5 else -1)
+        reach_in, reach_out = st.reach(f.node, -perp), st.reach(f.node, perp)
+        if reach_in < 6.0 <= reach_out:  # T-junction: come out of the side that exists
+            perp, reach_in, reach_out = -perp, reach_out, reach_in
         n = 1 if rng.random() < 0.6 else 2
         for k in range(n):
             v = st.walker_speed()
-            dist = float(rng.uniform(11.0, 15.0)) + 1.3 * k
+            dist = min(float(rng.uniform(11.0, 15.0)) + 1.3 * k, reach_in - 0.8)
             side = float(rng.uniform(-0.5, 0.5))
             along = d_in * side
             start = node - perp * dist + along
-            wps = [tuple(node + along), tuple(node + perp * 12.0 + along),
-                   tuple(node + perp * 24.0 + along)]
+            if reach_out >= 6.0:
+                far = min(24.0, reach_out - 0.8)
+                wps = [tuple(node + along), tuple(node + perp * min(12.0, far) + along),
+                       tuple(node + perp * far + along)]
+            else:  # no way on: turn towards the robot, keeping to its left half, and pass it
+                lc = 0.45 * st.half_width(s_a)
+                wps = [st.xy(s_a, lc)] + st.path(s_a, s_a - 22.0, lc)
             trigger = s_a - 3.0 - st.v_exp * (dist / v)
             st.add(sit, (float(start[0]), float(start[1])),
                    [(float(x), float(y)) for x, y in wps], v, trigger)
@@ -236,11 +276,12 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
         d_in = np.asarray(f.dir_in, dtype=float)
         d_out = np.asarray(f.dir_out, dtype=float)
         v = st.walker_speed() * 0.95
-        dist = float(rng.uniform(10.0, 13.0))
+        dist = min(float(rng.uniform(10.0, 13.0)), st.reach(f.node, d_out) - 0.8)
         lat = float(rng.uniform(-0.3, 0.3))
         right_out = np.array([d_out[1], -d_out[0]])
         start = node + d_out * dist + right_out * lat
-        wps = [node + right_out * lat * 0.5, node - d_in * 6.0, node - d_in * 24.0]
+        back = min(24.0, st.reach(f.node, -d_in) - 0.8)
+        wps = [node + right_out * lat * 0.5, node - d_in * min(6.0, back), node - d_in * back]
         trigger = s_a - 4.5 - 0.6 * st.v_exp * (dist / v)
         st.add(sit, (float(start[0]), float(start[1])),
                [(float(p[0]), float(p[1])) for p in wps], v, trigger)

@@ -15,7 +15,8 @@ pressed against a wall, would stand still forever (and the robot waiting for it 
 walker that has made no progress towards its waypoint for ``sidestep_after_s`` steps aside
 (its desired direction turns away from the robot, or to its right), and one still stuck after
 ``give_up_after_s`` gives that waypoint up (the last one: it leaves the scene). While stepping
-aside it also keeps less distance from the robot, squeezing past it in a narrow corridor.
+aside it also keeps less distance from the robot and the walls, squeezing past in a narrow
+corridor.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ class SocialForceParams:
     sidestep_deg: float = 60.0  # how far the desired direction turns when stepping aside
     give_up_after_s: float = 8.0  # no progress this long: skip the waypoint / leave
     squeeze_robot_factor: float = 0.35  # robot repulsion while stepping aside
+    squeeze_wall_factor: float = 0.4  # wall repulsion while stepping aside
 
 
 @dataclass
@@ -183,7 +185,8 @@ class Crowd:
 
         if len(walls):
             wd, wu = point_segment_vectors(pos, walls)
-            wmag = p.a_wall_mps2 * np.exp((self.radius[wk, None] - wd) / p.b_wall_m)
+            a_wall = np.where(aside, p.a_wall_mps2 * p.squeeze_wall_factor, p.a_wall_mps2)
+            wmag = a_wall[:, None] * np.exp((self.radius[wk, None] - wd) / p.b_wall_m)
             force += (wmag[..., None] * wu).sum(axis=1)
 
         vel = vel + force * dt_s

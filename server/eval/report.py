@@ -1,0 +1,245 @@
+"""The case-study report: the paper's CDF figure, compliance tables and per-scenario exports.
+
+``write_report`` writes into one folder:
+
+    cdf.png, cdf.svg     % of scenarios with Hausdorff <= threshold, one curve per planner config
+    summary.csv, summary.md   per planner: n, % <= eps, % > deviation, median, p90; then per tag
+    scores.csv, scores.parquet   one row per (scenario, planner config)
+    README.txt           what the files are, and whether the data is SYNTHETIC
+
+Synthetic data is labelled in the figure title, the tables, a ``synthetic`` column and the
+Parquet schema metadata.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from server.eval.compliance import ComplianceSummary, breakdown, cdf, default_thresholds, summarise
+from server.eval.results import ScoreRow
+
+SCORE_COLUMNS = (
+    "scenario_id",
+    "bag",
+    "t_s",
+    "planner",
+    "planner_config_id",
+    "hausdorff",
+    "frechet",
+    "ade",
+    "fde",
+    "duration_s",
+    "tags",
+    "situations",
+    "synthetic",
+)
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """Paths written by ``write_report``."""
+
+    folder: Path
+    files: tuple[Path, ...]
+    synthetic: bool
+
+
+def curve_label(row: ScoreRow, rows: Sequence[ScoreRow]) -> str:
+    """Planner name, with the config id when one planner has several configs."""
+    ids = {r.planner_config_id for r in rows if r.planner == row.planner}
+    return row.planner if len(ids) == 1 else f"{row.planner}#{row.planner_config_id}"
+
+
+def group_by_curve(rows: Sequence[ScoreRow]) -> dict[str, list[ScoreRow]]:
+    out: dict[str, list[ScoreRow]] = {}
+    for r in rows:
+        out.setdefault(curve_label(r, rows), []).append(r)
+    return out
+
+
+def plot_cdf(
+    groups: dict[str, list[ScoreRow]],
+    title: str,
+    paths: Sequence[Path],
+    *,
+    eps: float,
+    deviation: float,
+) -> None:
+    """The paper's Fig. 3: % of scenarios vs Hausdorff threshold."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    thresholds = default_thresholds(10.0, 0.05)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
+    for label, rows in groups.items():
+        ax.plot(
+            thresholds,
+            cdf([r.hausdorff for r in rows], thresholds),
+            label=f"{label} (n={len(rows)})",
+        )
+    ax.axvline(eps, color="0.5", ls="--", lw=0.8)
+    ax.axvline(deviation, color="0.5", ls=":", lw=0.8)
+    ax.set_xlabel("Hausdorff distance threshold [m]")
+    ax.set_ylabel("% of scenarios")
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    for p in paths:
+        fig.savefig(p, metadata={"Title": title} if p.suffix == ".svg" else None)
+    plt.close(fig)
+
+
+def _fmt(v: float) -> str:
+    return "" if v != v else f"{v:.2f}"
+
+
+def _summary_rows(
+    groups: dict[str, list[ScoreRow]], eps: float, deviation: float
+) -> list[list[str]]:
+    rows: list[list[str]] = []
+    for label, rs in groups.items():
+        d = [r.hausdorff for r in rs]
+        blocks: list[tuple[str, str, ComplianceSummary]] = [
+            ("all", "", summarise(d, eps=eps, deviation=deviation))
+        ]
+        blocks += [
+            ("tag", k, s)
+            for k, s in breakdown(d, [r.tags for r in rs], eps=eps, deviation=deviation).items()
+        ]
+        blocks += [
+            ("situation", k, s)
+            for k, s in breakdown(
+                d, [r.situations for r in rs], eps=eps, deviation=deviation
+            ).items()
+        ]
+        for kind, key, s in blocks:
+            rows.append(
+                [
+                    label,
+                    kind,
+                    key,
+                    str(s.n),
+                    _fmt(s.pct_compliant),
+                    _fmt(s.pct_deviation),
+                    _fmt(s.median),
+                    _fmt(s.p90),
+                ]
+            )
+    return rows
+
+
+def write_report(
+    rows: Sequence[ScoreRow],
+    dataset: str,
+    out_dir: Path,
+    *,
+    eps: float = 1.0,
+    deviation: float = 3.0,
+) -> ReportFiles:
+    """Write the figure, tables and exports of ``rows`` into ``out_dir`` (created)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if not rows:
+        msg = (
+            f"dataset '{dataset}' has no scores yet: "
+            f"run `sidewalk evaluate --dataset {dataset}` first"
+        )
+        raise ValueError(msg)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    synthetic = any(r.synthetic for r in rows)
+    syn = " — SYNTHETIC data" if synthetic else ""
+    groups = group_by_curve(rows)
+    title = f"Hausdorff CDF on '{dataset}'{syn}"
+    cdf_png, cdf_svg = out_dir / "cdf.png", out_dir / "cdf.svg"
+    plot_cdf(groups, title, [cdf_png, cdf_svg], eps=eps, deviation=deviation)
+
+    header = [
+        "planner",
+        "group",
+        "label",
+        "scenarios",
+        f"pct_le_{eps:g}m",
+        f"pct_gt_{deviation:g}m",
+        "median_m",
+        "p90_m",
+    ]
+    table = _summary_rows(groups, eps, deviation)
+    summary_csv = out_dir / "summary.csv"
+    with summary_csv.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([*header, "synthetic"])
+        w.writerows([*r, str(synthetic).lower()] for r in table)
+    summary_md = out_dir / "summary.md"
+    lines = [
+        f"# Compliance on '{dataset}'{syn}",
+        "",
+        f"Hausdorff distance to the human demonstration; compliant ≤ {eps:g} m, "
+        f"significant deviation > {deviation:g} m.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    lines += ["| " + " | ".join(r) + " |" for r in table]
+    summary_md.write_text("\n".join(lines) + "\n")
+
+    cols = {c: [] for c in SCORE_COLUMNS}  # type: ignore[var-annotated]
+    for r in rows:
+        cols["scenario_id"].append(r.scenario_id)
+        cols["bag"].append(r.bag)
+        cols["t_s"].append(r.t_s)
+        cols["planner"].append(curve_label(r, rows))
+        cols["planner_config_id"].append(r.planner_config_id)
+        cols["hausdorff"].append(r.hausdorff)
+        cols["frechet"].append(r.frechet)
+        cols["ade"].append(r.ade)
+        cols["fde"].append(r.fde)
+        cols["duration_s"].append(r.duration_s)
+        cols["tags"].append(list(r.tags))
+        cols["situations"].append(list(r.situations))
+        cols["synthetic"].append(r.synthetic)
+    scores_csv = out_dir / "scores.csv"
+    with scores_csv.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(SCORE_COLUMNS)
+        for i in range(len(rows)):
+            w.writerow(
+                [
+                    ";".join(cols[c][i]) if c in ("tags", "situations") else cols[c][i]
+                    for c in SCORE_COLUMNS
+                ]
+            )
+    table_pa = pa.table(cols).replace_schema_metadata(
+        {
+            "sidewalk": json.dumps(
+                {"dataset": dataset, "synthetic": synthetic, "eps_m": eps, "deviation_m": deviation}
+            )
+        }
+    )
+    scores_parquet = out_dir / "scores.parquet"
+    pq.write_table(table_pa, scores_parquet)
+    readme = out_dir / "README.txt"
+    readme.write_text(
+        f"Sidewalk report for dataset '{dataset}'.\n"
+        + (
+            "SYNTHETIC DATA: these results come from bags generated by `sidewalk generate`, "
+            "not from real robot recordings.\n"
+            if synthetic
+            else ""
+        )
+        + "cdf.png/svg: % of scenarios with Hausdorff <= threshold (paper Fig. 3).\n"
+        "summary.csv/md: per planner and per SCAND tag / situation.\n"
+        "scores.csv/parquet: one row per (scenario, planner config); tags and situations are "
+        "';'-separated in the CSV.\n"
+    )
+    files = (cdf_png, cdf_svg, summary_csv, summary_md, scores_csv, scores_parquet, readme)
+    return ReportFiles(out_dir, files, synthetic)
