@@ -454,10 +454,13 @@ def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[
 
     An unprefixed key goes to every listed planner that has such a parameter.
     """
-    import dataclasses
-
     from server.eval.evaluate import PlannerSpec
-    from server.planners.registry import PlannerError, available_planners, parse_set
+    from server.planners.registry import (
+        PlannerError,
+        available_planners,
+        parameter_names,
+        parse_set,
+    )
 
     names = [p.strip() for p in planners.split(",") if p.strip()]
     if not names:
@@ -469,19 +472,22 @@ def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[
             f"unknown planner(s) {', '.join(unknown)} (available: {', '.join(found)})"
         )
     pairs = parse_set(set_)
-    fields = {n: {f.name for f in dataclasses.fields(found[n].Config)} for n in names}
-    for key in pairs:
-        if "." not in key and not any(key in f for f in fields.values()):
-            raise PlannerError(f"--set {key}: none of {', '.join(names)} has a parameter '{key}'")
-        if "." in key and key.split(".", 1)[0] not in names:
+    params = {n: parameter_names(found[n]) for n in names}
+    per_planner: dict[str, dict[str, str]] = {n: {} for n in names}
+    for key, value in pairs.items():
+        head, _, rest = key.partition(".")
+        if head in names and rest:  # planner.key=value
+            per_planner[head][rest] = value
+            continue
+        takers = [n for n in names if key in params[n]]
+        if not takers:
             raise PlannerError(
-                f"--set {key}: planner '{key.split('.', 1)[0]}' is not in --planners"
+                f"--set {key}: none of {', '.join(names)} has a parameter '{key}' "
+                "(`sidewalk planners` lists them)"
             )
-    specs = []
-    for n in names:
-        ov = {k: v for k, v in pairs.items() if "." not in k and k in fields[n]}
-        ov.update({k.split(".", 1)[1]: v for k, v in pairs.items() if k.startswith(n + ".")})
-        specs.append(PlannerSpec(n, tuple(sorted(ov.items())), config))
+        for n in takers:
+            per_planner[n][key] = value
+    specs = [PlannerSpec(n, tuple(sorted(per_planner[n].items())), config) for n in names]
     return specs
 
 

@@ -21,10 +21,12 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from server.planners.costmap import Costmap
+if TYPE_CHECKING:
+    from server.planners.costmap import Costmap
 
 NO_INFORMATION = 255
 

@@ -32,17 +32,33 @@ def available_planners() -> dict[str, type]:
 
 
 def parameter_table(cls: type) -> list[dict[str, Any]]:
-    """Name, type, default and comment-free description of each parameter of a planner."""
-    return [
-        {"name": f.name, "type": str(f.type), "default": f.default}
-        for f in dataclasses.fields(cls.Config)  # type: ignore[attr-defined]
-    ]
+    """Every parameter of a planner (nested configs flattened as ``group.name``)."""
+    return _flatten(cls.Config())  # type: ignore[attr-defined]
 
 
-def _coerce(field_type: Any, default: Any, raw: Any, where: str) -> Any:
-    if not isinstance(raw, str):
+def _flatten(config: Any, prefix: str = "") -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            rows += _flatten(value, f"{prefix}{f.name}.")
+        else:
+            rows.append(
+                {"name": f"{prefix}{f.name}", "type": type(value).__name__, "default": value}
+            )
+    return rows
+
+
+def parameter_names(cls: type) -> set[str]:
+    """Dotted names accepted by ``--set`` for a planner."""
+    return {row["name"] for row in parameter_table(cls)}
+
+
+def _coerce(current: Any, raw: Any, where: str) -> Any:
+    """``raw`` (a string from --set, or a YAML value) as the type of the current value."""
+    if not isinstance(raw, str) or isinstance(current, str):
         return raw
-    kind = type(default) if default is not dataclasses.MISSING else None
+    kind = type(current)
     try:
         if kind is bool:
             if raw.lower() in {"true", "1", "yes"}:
@@ -53,11 +69,54 @@ def _coerce(field_type: Any, default: Any, raw: Any, where: str) -> Any:
         if kind in (int, float):
             return kind(raw)
         if kind in (list, tuple, dict):
-            return json.loads(raw)
-    except (ValueError, json.JSONDecodeError) as exc:
-        msg = f"{where}: cannot read {raw!r} as {kind.__name__ if kind else field_type}"
+            return kind(json.loads(raw))
+        if current is None:
+            return yaml.safe_load(raw)
+    except (ValueError, TypeError, json.JSONDecodeError, yaml.YAMLError) as exc:
+        msg = f"{where}: cannot read {raw!r} as {kind.__name__}"
         raise PlannerError(msg) from exc
     return raw
+
+
+def _flat_params(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings (from a YAML file) as dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in params.items():
+        if isinstance(v, dict):
+            out.update(_flat_params(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def apply_overrides(config: Any, params: dict[str, Any], where: str) -> Any:
+    """A copy of a (nested) frozen config with dotted-key overrides applied and validated."""
+    groups: dict[str, dict[str, Any]] = {}
+    direct: dict[str, Any] = {}
+    names = {f.name for f in dataclasses.fields(config)}
+    for key, value in params.items():
+        head, dot, rest = key.partition(".")
+        if head not in names:
+            msg = f"{where} has no parameter '{key}' (parameters: {', '.join(sorted(names))})"
+            raise PlannerError(msg)
+        current = getattr(config, head)
+        if dot:
+            if not dataclasses.is_dataclass(current):
+                msg = f"{where}.{head} is not a parameter group, so '{key}' is not a parameter"
+                raise PlannerError(msg)
+            groups.setdefault(head, {})[rest] = value
+        elif dataclasses.is_dataclass(current) and not isinstance(current, type):
+            msg = f"{where}.{head} is a parameter group: set its fields as {head}.NAME=VALUE"
+            raise PlannerError(msg)
+        else:
+            direct[head] = _coerce(current, value, f"{where}.{head}")
+    for head, sub in groups.items():
+        direct[head] = apply_overrides(getattr(config, head), sub, f"{where}.{head}")
+    try:
+        return dataclasses.replace(config, **direct)
+    except (TypeError, ValueError) as exc:
+        msg = f"{where}: {exc}"
+        raise PlannerError(msg) from exc
 
 
 def make_planner(
@@ -65,7 +124,9 @@ def make_planner(
 ) -> Planner:
     """Build planner ``name``: defaults, then ``config_file`` (YAML/JSON), then ``overrides``.
 
-    The file holds ``parameter: value`` pairs, optionally under a key named after the planner.
+    The file holds ``parameter: value`` pairs (nested mappings for parameter groups),
+    optionally under a key named after the planner. Override keys are dotted for groups,
+    e.g. ``costmap.resolution_m``.
     """
     planners = available_planners()
     if name not in planners:
@@ -83,24 +144,20 @@ def make_planner(
             msg = f"{config_file}: expected a mapping of parameter: value"
             raise PlannerError(msg)
         section = loaded.get(name)
-        params.update(section if isinstance(section, dict) else loaded)
-    params.update(overrides or {})
-    fields = {f.name: f for f in dataclasses.fields(cls.Config)}
-    unknown = sorted(set(params) - set(fields))
-    if unknown:
-        msg = (
-            f"planner '{name}' has no parameter(s) {', '.join(unknown)} "
-            f"(parameters: {', '.join(fields)})"
-        )
-        raise PlannerError(msg)
-    values = {
-        k: _coerce(fields[k].type, fields[k].default, v, f"{name}.{k}") for k, v in params.items()
-    }
+        params.update(_flat_params(section if isinstance(section, dict) else loaded))
+    params.update(_flat_params(overrides or {}))
     try:
-        config = cls.Config(**values)
+        default = cls.Config()
     except (TypeError, ValueError) as exc:
-        msg = f"planner '{name}': {exc}"
+        msg = f"planner '{name}': its Config has no usable defaults ({exc})"
         raise PlannerError(msg) from exc
+    try:
+        config = apply_overrides(default, params, f"planner '{name}'")
+    except PlannerError as exc:
+        if "has no parameter" in str(exc):
+            msg = f"{exc}; `sidewalk planners` lists every parameter"
+            raise PlannerError(msg) from exc
+        raise
     return cls(config)
 
 

@@ -1,0 +1,1 @@
+"""Perception from a scenario's LiDAR window (people detection and tracking)."""
