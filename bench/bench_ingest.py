@@ -68,19 +68,30 @@ def big_bag(gb: float) -> Path:
     # VLP-16 at its real 0.2 deg resolution: ~28,800 points (~634 kB) per scan, 10 Hz.
     seconds = max(60.0, gb * 1e9 / 5.0e6)  # ~5.9 MB/s of LZ4-compressed bag at 0.2 deg
     folder = OUT / f"big-{gb:g}"
-    print(f"generating a >= {gb:g} GB synthetic bag ({seconds:.0f} s at 0.2 deg) in {folder} ...",
-          file=sys.stderr)
+    print(
+        f"generating a >= {gb:g} GB synthetic bag ({seconds:.0f} s at 0.2 deg) in {folder} ...",
+        file=sys.stderr,
+    )
     t0 = time.perf_counter()
-    paths = generate(folder, family="campus", robot="jackal", bags=1, seconds=seconds, seed=11,
-                     lidar_h_res_deg=0.2, first_id=900)
+    paths = generate(
+        folder,
+        family="campus",
+        robot="jackal",
+        bags=1,
+        seconds=seconds,
+        seed=11,
+        lidar_h_res_deg=0.2,
+        first_id=900,
+    )
     print(f"  generated in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return paths[0]
 
 
 def run_py(code: str, *args: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                         env=env, check=False)
+    res = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, check=False
+    )
     if res.returncode != 0:
         raise SystemExit(f"benchmark subprocess failed:\n{res.stderr}")
     return json.loads(res.stdout.strip().splitlines()[-1])
@@ -100,8 +111,15 @@ def main() -> None:
 
     tm = load_topic_map()
     jackal = tm.robots["jackal"]
-    topics = [*jackal.odometry, *jackal.lidar, *jackal.joystick, *jackal.cameras, tm.people_gt,
-              "/tf", "/tf_static"]
+    topics = [
+        *jackal.odometry,
+        *jackal.lidar,
+        *jackal.joystick,
+        *jackal.cameras,
+        tm.people_gt,
+        "/tf",
+        "/tf_static",
+    ]
     ours, ref = [], []
     for _ in range(args.repeats):
         ref.append(run_py(REFERENCE, str(bag), json.dumps(topics)))
@@ -109,14 +127,20 @@ def main() -> None:
             ours.append(run_py(OURS, str(bag), tmp))
     ref_s = statistics.median(r["seconds"] for r in ref)
     our_s = statistics.median(r["seconds"] for r in ours)
-    print(f"bag: {bag.name}, {size_mb:.0f} MB, {ours[0]['scenarios']} scenarios; "
-          f"median of {args.repeats}")
+    print(
+        f"bag: {bag.name}, {size_mb:.0f} MB, {ours[0]['scenarios']} scenarios; "
+        f"median of {args.repeats}"
+    )
     print("| what | seconds | MB/s | peak RSS (MB) |")
     print("|---|---|---|---|")
-    print(f"| rosbags raw iteration (reference) | {ref_s:.2f} | {size_mb / ref_s:.0f} | "
-          f"{statistics.median(r['rss_mb'] for r in ref):.0f} |")
-    print(f"| sidewalk ingest (ours) | {our_s:.2f} | {size_mb / our_s:.0f} | "
-          f"{statistics.median(r['rss_mb'] for r in ours):.0f} |")
+    print(
+        f"| rosbags raw iteration (reference) | {ref_s:.2f} | {size_mb / ref_s:.0f} | "
+        f"{statistics.median(r['rss_mb'] for r in ref):.0f} |"
+    )
+    print(
+        f"| sidewalk ingest (ours) | {our_s:.2f} | {size_mb / our_s:.0f} | "
+        f"{statistics.median(r['rss_mb'] for r in ours):.0f} |"
+    )
     print(f"ratio ours/reference throughput: {ref_s / our_s:.2f} (goal >= 0.5)")
 
 

@@ -65,8 +65,14 @@ def score(det: np.ndarray, gt: np.ndarray, visible: np.ndarray) -> dict[str, obj
                 v_err.append(e)
                 if np.hypot(*gt[c, 2:]) > WALKING_MPS:
                     v_err_walk.append(e)
-    return {"tp": tp, "fp": len(det) - tp, "tp_vis": tp_vis, "n_vis": int(visible.sum()),
-            "v_err": v_err, "v_err_walk": v_err_walk}
+    return {
+        "tp": tp,
+        "fp": len(det) - tp,
+        "tp_vis": tp_vis,
+        "n_vis": int(visible.sum()),
+        "v_err": v_err,
+        "v_err_walk": v_err_walk,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,14 +103,24 @@ def main(argv: list[str] | None = None) -> int:
     migrate.upgrade()
     engine = get_engine()
     bag_id = 1
-    print("| robot | seed | scenarios | visible GT | detections | precision | recall "
-          "| median v err (m/s) | walking v err (m/s) | median detector ms |")
+    print(
+        "| robot | seed | scenarios | visible GT | detections | precision | recall "
+        "| median v err (m/s) | walking v err (m/s) | median detector ms |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     totals: dict[str, list] = {k: [] for k in ("tp", "fp", "tp_vis", "n_vis", "v", "vw", "ms")}
     for robot in args.robots:
         for seed in args.seeds:
-            paths = generate(tmp / "bags", robot=robot, bags=1, seconds=args.seconds, seed=seed,
-                             lidar_h_res_deg=2.0, camera=False, first_id=bag_id)
+            paths = generate(
+                tmp / "bags",
+                robot=robot,
+                bags=1,
+                seconds=args.seconds,
+                seed=seed,
+                lidar_h_res_deg=2.0,
+                camera=False,
+                first_id=bag_id,
+            )
             bag_id += 1
             ingest_paths(paths, "bench", engine=engine, home=home)
             items = [it for it in list_scenarios(engine, "bench") if it["bag"] == paths[0].name]
@@ -138,9 +154,11 @@ def main(argv: list[str] | None = None) -> int:
                 totals[k] += agg[k]
             print(_row(robot, str(seed), len(items), agg))
     print(_row("all", "-", len(totals["ms"]), totals))
-    print(f"\nmatch <= {MATCH_M} m (Hungarian); visible GT = within {args.range_m} m and >= "
-          f"{args.min_points} returns (z 0.1-1.5 m) within 0.35 m in the scan at t; "
-          f"walking = |v_gt| > {WALKING_MPS} m/s")
+    print(
+        f"\nmatch <= {MATCH_M} m (Hungarian); visible GT = within {args.range_m} m and >= "
+        f"{args.min_points} returns (z 0.1-1.5 m) within 0.35 m in the scan at t; "
+        f"walking = |v_gt| > {WALKING_MPS} m/s"
+    )
     return 0
 
 
@@ -151,8 +169,10 @@ def _row(robot: str, seed: str, n: int, a: dict[str, list]) -> str:
     v = statistics.median(a["v"]) if a["v"] else float("nan")
     vw = statistics.median(a["vw"]) if a["vw"] else float("nan")
     ms = statistics.median(a["ms"]) if a["ms"] else float("nan")
-    return (f"| {robot} | {seed} | {n} | {n_vis} | {tp + fp} | {prec:.3f} | {rec:.3f} "
-            f"| {v:.3f} (n={len(a['v'])}) | {vw:.3f} (n={len(a['vw'])}) | {ms:.1f} |")
+    return (
+        f"| {robot} | {seed} | {n} | {n_vis} | {tp + fp} | {prec:.3f} | {rec:.3f} "
+        f"| {v:.3f} (n={len(a['v'])}) | {vw:.3f} (n={len(a['vw'])}) | {ms:.1f} |"
+    )
 
 
 if __name__ == "__main__":

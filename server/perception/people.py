@@ -84,8 +84,14 @@ class PeopleDetectorConfig:
     radius_m: tuple[float, float] = (0.2, 0.35)  # m, clip of the reported person radius
 
     def __post_init__(self) -> None:
-        for name in ("leg_z_m", "torso_z_m", "head_clear_z_m", "leg_width_m", "torso_width_m",
-                     "radius_m"):
+        for name in (
+            "leg_z_m",
+            "torso_z_m",
+            "head_clear_z_m",
+            "leg_width_m",
+            "torso_width_m",
+            "radius_m",
+        ):
             lo, hi = getattr(self, name)
             if not lo < hi:
                 msg = f"{name} must be (low, high) with low < high (got {(lo, hi)})"
@@ -127,18 +133,19 @@ def cluster_slice(xy: np.ndarray, view_xy: np.ndarray, config: PeopleDetectorCon
     step = math.radians(config.h_res_deg)
     rel = xy - view_xy
     r = np.hypot(rel[:, 0], rel[:, 1])
-    if n:
-        link_max = config.connection_threshold_m + config.connection_beam_steps * step * r.max()
-        pairs = cKDTree(xy).query_pairs(link_max, output_type="ndarray")
-    else:
-        pairs = np.zeros((0, 2), dtype=np.int64)
-    if pairs.size:
-        d = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
-        r_pair = np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
-        pairs = pairs[d <= config.connection_threshold_m + config.connection_beam_steps * step
-                      * r_pair]
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    k, labels = connected_components(graph, directed=False)
+    # Rings stacked on one azimuth put several returns on (almost) the same 2-D spot: link
+    # 1 cm cells (members are 1.4 cm apart at most, well inside the 6 cm threshold) instead of
+    # points, which divides the pair count by the square of the stacking.
+    cell = np.floor(xy / 0.01).astype(np.int64)
+    key = (cell[:, 0] << 32) ^ (cell[:, 1] & 0xFFFFFFFF)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    pairs = _linked_pairs(
+        xy[first], r[first], config.connection_threshold_m, config.connection_beam_steps * step
+    )
+    m = first.shape[0]
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
+    k, cell_labels = connected_components(graph, directed=False)
+    labels = cell_labels[inverse.reshape(-1)] if n else np.zeros(0, dtype=np.int32)
     count = np.bincount(labels, minlength=k).astype(np.float64)
     cx = np.bincount(labels, rel[:, 0], minlength=k) / np.maximum(count, 1)
     cy = np.bincount(labels, rel[:, 1], minlength=k) / np.maximum(count, 1)
@@ -159,8 +166,38 @@ def cluster_slice(xy: np.ndarray, view_xy: np.ndarray, config: PeopleDetectorCon
     # Rings share azimuths, so returns stacked in z count once towards the shape test.
     az_bin = np.round(np.arctan2(rel[:, 1], rel[:, 0]) / (0.5 * step)).astype(np.int64)
     beams = np.bincount(np.unique(np.column_stack([labels, az_bin]), axis=0)[:, 0], minlength=k)
-    return Clusters(labels, count, np.column_stack([cx, cy]) + view_xy, rc, width, depth,
-                    straight, beams)
+    return Clusters(
+        labels, count, np.column_stack([cx, cy]) + view_xy, rc, width, depth, straight, beams
+    )
+
+
+def _linked_pairs(xy: np.ndarray, r: np.ndarray, base_m: float, per_m: float) -> np.ndarray:
+    """Pairs (i, j) with ||xy_i - xy_j|| <= base_m + per_m * min(r_i, r_j).
+
+    The radius grows with range, so one query at the largest radius would pair every dense
+    wall point with hundreds of others. Instead: range bands, each queried with its own upper
+    radius over the points at or beyond its start (both ends of a pair whose nearer end lies in
+    the band are there), keeping the pairs whose nearer end is in the band.
+    """
+    if xy.shape[0] < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    edges = [0.0, 2.0, 4.0, 6.0, 9.0, 13.0, float(r.max()) + 1e-9]
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if lo >= hi:
+            continue
+        idx = np.flatnonzero(r >= lo)
+        if idx.size < 2:
+            continue
+        local = cKDTree(xy[idx]).query_pairs(base_m + per_m * hi, output_type="ndarray")
+        if not local.size:
+            continue
+        pi, pj = idx[local[:, 0]], idx[local[:, 1]]
+        r_near = np.minimum(r[pi], r[pj])
+        d = np.hypot(xy[pi, 0] - xy[pj, 0], xy[pi, 1] - xy[pj, 1])
+        keep = (r_near >= lo) & (r_near < hi) & (d <= base_m + per_m * r_near)
+        out.append(np.column_stack([pi[keep], pj[keep]]))
+    return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
 
 
 def _label_range(values: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
@@ -208,26 +245,35 @@ def detect_in_scan(
     legs = cluster_slice(xy[leg_in], view_xy, config)
     torsos = cluster_slice(xy[torso_in], view_xy, config)
 
-    leg_ok = _shape_ok(legs, config, straight_test=False) & _width_ok(legs, config.leg_width_m[0],
-                                                  config.torso_width_m[1], config)
+    leg_ok = _shape_ok(legs, config, straight_test=False) & _width_ok(
+        legs, config.leg_width_m[0], config.torso_width_m[1], config
+    )
     leg_idx = np.flatnonzero(leg_ok)
     is_leg = legs.width_m[leg_idx] <= config.leg_width_m[1] + config.width_tolerance_m
-    torso_idx = np.flatnonzero(_shape_ok(torsos, config, straight_test=True) & _width_ok(
-        torsos, config.torso_width_m[0], config.torso_width_m[1], config))
+    torso_idx = np.flatnonzero(
+        _shape_ok(torsos, config, straight_test=True)
+        & _width_ok(torsos, config.torso_width_m[0], config.torso_width_m[1], config)
+    )
 
     out_xy: list[np.ndarray] = []
     out_w: list[np.ndarray] = []
     used = np.zeros(len(leg_idx), dtype=bool)
     if len(torso_idx) and len(leg_idx):
         leg_tree = cKDTree(legs.centroid_xy[leg_idx])
-        support = leg_tree.query_ball_point(torsos.centroid_xy[torso_idx],
-                                            config.leg_torso_offset_m)
+        support = leg_tree.query_ball_point(
+            torsos.centroid_xy[torso_idx], config.leg_torso_offset_m
+        )
         has = np.array([len(s) > 0 for s in support])
         for j in np.flatnonzero(has):
             used[support[j]] = True
         if has.any():
-            leg_mean = np.array([legs.centroid_xy[leg_idx[s]].mean(axis=0)
-                                 for s, h in zip(support, has, strict=True) if h])
+            leg_mean = np.array(
+                [
+                    legs.centroid_xy[leg_idx[s]].mean(axis=0)
+                    for s, h in zip(support, has, strict=True)
+                    if h
+                ]
+            )
             out_xy.append(0.5 * (torsos.centroid_xy[torso_idx[has]] + leg_mean))
             out_w.append(_estimated_width(torsos, torso_idx[has], config))
     close = ~used & (legs.range_m[leg_idx] <= config.legs_only_range_m)
@@ -342,6 +388,8 @@ def detect_people(scenario: Scenario, config: PeopleDetectorConfig | None = None
     if not scenario.has_lidar or not scenario.scans_robot:
         return []
     views = scan_viewpoints(scenario)
-    dets = [detect_in_scan(np.asarray(p), v, config)
-            for p, v in zip(scenario.scans_robot, views, strict=True)]
+    dets = [
+        detect_in_scan(np.asarray(p), v, config)
+        for p, v in zip(scenario.scans_robot, views, strict=True)
+    ]
     return track_people(dets, np.asarray(scenario.scan_dt_s, dtype=np.float64), config)
