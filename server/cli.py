@@ -411,8 +411,9 @@ def _summary_json(tables: list[Any]) -> list[dict[str, Any]]:
     ]
 
 
-def print_summary(tables: list[Any], dataset: str) -> None:
-    """Scenarios per bag, % with Hausdorff <= 1 m and > 3 m, per planner; then per label."""
+def print_summary(tables: list[Any], dataset: str, *, labels: bool = True) -> None:
+    """Scenarios per bag, % with Hausdorff <= 1 m and > 3 m, per planner; then per label
+    (unless ``labels`` is False); then, for several planners, one comparison table."""
 
     def pct(v: float) -> str:
         return "–" if v != v else f"{v:.1f}"
@@ -433,6 +434,8 @@ def print_summary(tables: list[Any], dataset: str) -> None:
             f"[bold]{pct(s.median)}[/]",
         )
         out.print(table)
+        if not labels:
+            continue
         for what, groups in (
             ("SCAND tag (per bag)", t.per_tag),
             ("situation (time range)", t.per_situation),
@@ -447,6 +450,20 @@ def print_summary(tables: list[Any], dataset: str) -> None:
             for lab, s in groups.items():
                 lt.add_row(lab, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
             out.print(lt)
+
+
+def print_comparison(tables: list[Any], dataset: str) -> None:
+    """One row per planner: the paper's numbers side by side."""
+    syn = " — SYNTHETIC data" if any(t.synthetic for t in tables) else ""
+    table = Table(title=f"planners on '{dataset}'{syn}")
+    for c in ("planner", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]", "p90 [m]"):
+        table.add_column(c, justify="left" if c == "planner" else "right")
+    for t in tables:
+        s = t.total
+        cells = [f"{v:.1f}" if v == v else "–" for v in (s.pct_compliant, s.pct_deviation)]
+        cells += [f"{v:.2f}" if v == v else "–" for v in (s.median, s.p90)]
+        table.add_row(t.planner, str(s.n), *cells)
+    out.print(table)
 
 
 def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:
@@ -568,6 +585,8 @@ def evaluate(
         )
         return
     print_summary(tables, dataset)
+    if len(tables) > 1:
+        print_comparison(tables, dataset)
     for o in outcomes:
         err.print(
             f"{o.planner}: {o.n_scored} scored, {o.n_already} already stored ({o.elapsed_s:.1f} s)",
