@@ -126,3 +126,58 @@ class Score(SQLModel, table=True):
     duration_s: float
     n_path: int
     created_at: datetime = Field(default_factory=_now)
+
+
+class LearningSplit(SQLModel, table=True):
+    """A by-bag train/val/test split of a dataset, fixed by its seed (never by scenario)."""
+
+    __table_args__ = (UniqueConstraint("dataset_id", "name"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    dataset_id: int = Field(foreign_key="dataset.id", index=True, ondelete="CASCADE")
+    name: str  # e.g. "default"
+    seed: int
+    # {"train": [bag ids], "val": [...], "test": [...]}
+    bags: dict[str, list[int]] = Field(sa_column=Column(JSON, nullable=False))
+    created_at: datetime = Field(default_factory=_now)
+
+
+class Checkpoint(SQLModel, table=True):
+    """A trained model (bc, classifier or hybrid) and everything needed to trust it."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    name: str = Field(index=True, unique=True)
+    kind: str = Field(index=True)  # "bc" | "classifier" | "hybrid"
+    dataset_id: int = Field(foreign_key="dataset.id", index=True, ondelete="CASCADE")
+    split_id: int | None = Field(default=None, foreign_key="learningsplit.id", ondelete="SET NULL")
+    path: str  # relative to SIDEWALK_HOME
+    config: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
+    metrics: dict[str, Any] = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
+    code_version: str
+    created_at: datetime = Field(default_factory=_now)
+
+
+class PlaybackRun(SQLModel, table=True):
+    """A closed-loop playback of one bag's consecutive scenarios with a switching planner."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    bag_id: int = Field(foreign_key="bag.id", index=True, ondelete="CASCADE")
+    planner: str
+    config: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
+    created_at: datetime = Field(default_factory=_now)
+
+
+class PlaybackStep(SQLModel, table=True):
+    """Which planner was active at one scenario of a playback, and why."""
+
+    __table_args__ = (UniqueConstraint("run_id", "scenario_id"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    run_id: int = Field(foreign_key="playbackrun.id", index=True, ondelete="CASCADE")
+    scenario_id: int = Field(foreign_key="scenario.id", index=True, ondelete="CASCADE")
+    t_s: float
+    active: str  # planner that produced the path at this step, e.g. "move_base" | "bc"
+    p_compliant: float | None = None  # classifier's probability that move_base is compliant
+    vote: str | None = None  # the raw (pre-hysteresis) choice
+    override: bool = False  # safety override forced the geometric planner
+    hausdorff: float | None = None

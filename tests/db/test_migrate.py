@@ -9,14 +9,26 @@ from sqlalchemy import inspect
 from server.db import migrate
 from server.db.engine import get_engine
 
-TABLES = {"dataset", "bag", "baglabel", "scenario", "scenariolabel", "plannerconfig", "score"}
+TABLES = {
+    "dataset",
+    "bag",
+    "baglabel",
+    "scenario",
+    "scenariolabel",
+    "plannerconfig",
+    "score",
+    "learningsplit",
+    "checkpoint",
+    "playbackrun",
+    "playbackstep",
+}
 
 
 def test_upgrade_creates_schema_and_downgrade_removes_it(home: Path) -> None:
     migrate.upgrade()
     eng = get_engine()
     assert TABLES <= set(inspect(eng).get_table_names())
-    assert migrate.current() == "0001"
+    assert migrate.current() == "0002"
     migrate.downgrade("base")
     assert not TABLES & set(inspect(eng).get_table_names())
     assert migrate.current() is None
