@@ -102,8 +102,9 @@ class SimBagWriter:
     def _header(self, topic: str, t_ns: int, frame_id: str):
         seq = self.seq.get(topic, 0)
         self.seq[topic] = seq + 1
-        stamp = self.T["builtin_interfaces/msg/Time"](sec=t_ns // 1_000_000_000,
-                                                      nanosec=t_ns % 1_000_000_000)
+        stamp = self.T["builtin_interfaces/msg/Time"](
+            sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000
+        )
         return self.T["std_msgs/msg/Header"](seq=seq, stamp=stamp, frame_id=frame_id)
 
     def _write(self, topic: str, t_ns: int, msg) -> None:
@@ -119,8 +120,9 @@ class SimBagWriter:
             child_frame_id=child,
             transform=T["geometry_msgs/msg/Transform"](
                 translation=self._vec3(*xyz),
-                rotation=T["geometry_msgs/msg/Quaternion"](x=quat[0], y=quat[1], z=quat[2],
-                                                           w=quat[3]),
+                rotation=T["geometry_msgs/msg/Quaternion"](
+                    x=quat[0], y=quat[1], z=quat[2], w=quat[3]
+                ),
             ),
         )
 
@@ -140,19 +142,32 @@ class SimBagWriter:
             header=self._header(self.robot.odom_topic, t_ns, FRAME_ODOM),
             child_frame_id=FRAME_BASE,
             pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=ODOM_POSE_COV),
-            twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist,
-                                                              covariance=ODOM_TWIST_COV),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=twist, covariance=ODOM_TWIST_COV
+            ),
         )
         self._write(self.robot.odom_topic, t_ns, msg)
 
     def write_tf(self, t_ns: int, xy_odom, yaw_rad: float) -> None:
-        tf = self._transform(TOPIC_TF, t_ns, FRAME_ODOM, FRAME_BASE,
-                             (xy_odom[0], xy_odom[1], 0.0), yaw_quaternion(yaw_rad))
+        tf = self._transform(
+            TOPIC_TF,
+            t_ns,
+            FRAME_ODOM,
+            FRAME_BASE,
+            (xy_odom[0], xy_odom[1], 0.0),
+            yaw_quaternion(yaw_rad),
+        )
         self._write(TOPIC_TF, t_ns, self.T["tf2_msgs/msg/TFMessage"](transforms=[tf]))
 
     def write_tf_static(self, t_ns: int) -> None:
-        tf = self._transform(TOPIC_TF_STATIC, t_ns, FRAME_BASE, FRAME_LIDAR,
-                             self.robot.lidar_xyz_base_m, (0.0, 0.0, 0.0, 1.0))
+        tf = self._transform(
+            TOPIC_TF_STATIC,
+            t_ns,
+            FRAME_BASE,
+            FRAME_LIDAR,
+            self.robot.lidar_xyz_base_m,
+            (0.0, 0.0, 0.0, 1.0),
+        )
         self._write(TOPIC_TF_STATIC, t_ns, self.T["tf2_msgs/msg/TFMessage"](transforms=[tf]))
 
     def write_joy(self, t_ns: int, axes: list[float], buttons: list[int]) -> None:
@@ -168,9 +183,14 @@ class SimBagWriter:
         PF = T["sensor_msgs/msg/PointField"]
         fields = [
             PF(name=n, offset=o, datatype=d, count=1)
-            for n, o, d in (("x", 0, PF.FLOAT32), ("y", 4, PF.FLOAT32), ("z", 8, PF.FLOAT32),
-                            ("intensity", 12, PF.FLOAT32), ("ring", 16, PF.UINT16),
-                            ("time", 18, PF.FLOAT32))
+            for n, o, d in (
+                ("x", 0, PF.FLOAT32),
+                ("y", 4, PF.FLOAT32),
+                ("z", 8, PF.FLOAT32),
+                ("intensity", 12, PF.FLOAT32),
+                ("ring", 16, PF.UINT16),
+                ("time", 18, PF.FLOAT32),
+            )
         ]
         step = points.dtype.itemsize
         msg = T["sensor_msgs/msg/PointCloud2"](
@@ -194,8 +214,9 @@ class SimBagWriter:
         )
         self._write(self.robot.camera_topic, t_ns, msg)
 
-    def write_people(self, t_ns: int, names: list[str], xy: np.ndarray, vel: np.ndarray,
-                     tags: list[list[str]]) -> None:
+    def write_people(
+        self, t_ns: int, names: list[str], xy: np.ndarray, vel: np.ndarray, tags: list[list[str]]
+    ) -> None:
         T = self.T
         Point = T["geometry_msgs/msg/Point"]
         people = [
@@ -209,8 +230,9 @@ class SimBagWriter:
             )
             for n, p, v, tg in zip(names, xy, vel, tags, strict=True)
         ]
-        msg = T["people_msgs/msg/People"](header=self._header(TOPIC_PEOPLE, t_ns, FRAME_ODOM),
-                                          people=people)
+        msg = T["people_msgs/msg/People"](
+            header=self._header(TOPIC_PEOPLE, t_ns, FRAME_ODOM), people=people
+        )
         self._write(TOPIC_PEOPLE, t_ns, msg)
 
     def write_marker(self, t_ns: int, text: str) -> None:

@@ -14,7 +14,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from server.sim.config import CameraSpec
-from server.sim.geometry import cast_rays_circles, cast_rays_segments
+from server.sim.geometry import Obstacles, cast_rays
 
 # RGB per material (scene.MAT_*).
 COLOUR_BY_MATERIAL = np.array(
@@ -48,22 +48,12 @@ class Camera:
         self,
         cam_xy: np.ndarray,
         cam_yaw_rad: float,
-        segs: np.ndarray,
-        seg_height_m: np.ndarray,
-        seg_material: np.ndarray,
-        circles: np.ndarray,
-        circle_height_m: np.ndarray,
-        circle_material: np.ndarray,
+        obstacles: Obstacles,
     ) -> bytes:
         spec = self.spec
         ang = self.col_rad + cam_yaw_rad
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        t = np.concatenate(
-            [cast_rays_segments(cam_xy, dirs, segs), cast_rays_circles(cam_xy, dirs, circles)],
-            axis=1,
-        )
-        height = np.concatenate([seg_height_m, circle_height_m])
-        material = np.concatenate([seg_material, circle_material])
+        t, height, material = cast_rays(cam_xy, dirs, obstacles)
         h, w = spec.height_px, spec.width_px
         horizon = h / 2
         img = np.empty((h, w, 3))

@@ -108,13 +108,18 @@ class Demonstrator:
         return lo, hi
 
     def _choose_lateral(
-        self, cand: np.ndarray, l_enc: np.ndarray, gap: np.ndarray, oncoming: np.ndarray,
+        self,
+        cand: np.ndarray,
+        l_enc: np.ndarray,
+        gap: np.ndarray,
+        oncoming: np.ndarray,
         l_pref: float,
     ) -> tuple[bool, float]:
         """Free lateral offset nearest the preferred one (pass oncoming people on the right)."""
         inside = np.abs(cand[:, None] - l_enc[None, :]) < gap[None, :]
-        wrong = np.where(oncoming[None, :], cand[:, None] > l_enc[None, :],
-                         cand[:, None] < l_enc[None, :])
+        wrong = np.where(
+            oncoming[None, :], cand[:, None] > l_enc[None, :], cand[:, None] < l_enc[None, :]
+        )
         near_lane = np.abs(l_enc - l_pref) < gap + 0.5
         cost = np.abs(cand - l_pref) + 0.3 * np.abs(cand - self.l_cmd)
         cost = cost + 0.6 * (wrong & near_lane[None, :]).sum(axis=1)
@@ -185,8 +190,12 @@ class Demonstrator:
             ok, l_goal = self._choose_lateral(cand, l_enc[ri], gap[ri], v_s[ri] < -0.3, l_pref)
             if not ok:
                 # Full clearance impossible: pass slowly with less room if that exists.
-                squeeze, (ok, l_goal) = True, self._choose_lateral(
-                    cand, l_enc[ri], r_sum[ri] + 0.6 * clear[ri], v_s[ri] < -0.3, l_pref)
+                squeeze, (ok, l_goal) = (
+                    True,
+                    self._choose_lateral(
+                        cand, l_enc[ri], r_sum[ri] + 0.6 * clear[ri], v_s[ri] < -0.3, l_pref
+                    ),
+                )
             if not ok:
                 blocked = True
                 l_goal = _clip(self.l_cmd, lo, hi)
@@ -219,8 +228,9 @@ class Demonstrator:
                 room = ds[j] - r_sum[j]
                 wait_gap = p.wait_gap_m
                 if self.t_blocked_s > p.nudge_after_s:
-                    wait_gap = max(p.nudge_gap_m,
-                                   wait_gap - 0.25 * (self.t_blocked_s - p.nudge_after_s))
+                    wait_gap = max(
+                        p.nudge_gap_m, wait_gap - 0.25 * (self.t_blocked_s - p.nudge_after_s)
+                    )
                 if v_s[j] > 0.2:
                     v_des = min(v_des, v_s[j] + 0.7 * (room - p.follow_gap_m))
                 else:
@@ -241,8 +251,9 @@ class Demonstrator:
                 v_des = min(v_des, 0.8 * max(room - 1.0, 0.0))
         if door_wait:
             v_des = min(v_des, 0.8 * max(door_stop, 0.0))
-        if len(self.blind_s) and np.any((self.blind_s - s_r > -p.blind_after_m)
-                                        & (self.blind_s - s_r < p.blind_before_m)):
+        if len(self.blind_s) and np.any(
+            (self.blind_s - s_r > -p.blind_after_m) & (self.blind_s - s_r < p.blind_before_m)
+        ):
             v_des = min(v_des, p.blind_speed_mps)
         # Pure pursuit towards the offset lane.
         ld = max(1.2, 1.0 + 0.8 * st.v_mps)

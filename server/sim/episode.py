@@ -28,7 +28,7 @@ from server.sim.config import (
     RobotSpec,
 )
 from server.sim.demonstrator import Demonstrator, DemonstratorParams, People, RobotState
-from server.sim.geometry import point_segment_vectors
+from server.sim.geometry import Obstacles, point_segment_vectors
 from server.sim.lidar import Vlp16, cull_obstacles
 from server.sim.route import build_route
 from server.sim.scene import MAT_PERSON, PERSON_HEIGHT_M, Scene
@@ -97,13 +97,14 @@ def simulate_bag(
             t_ns = t_base_ns + int(round(t_s * 1e9))
             crowd.update_membership(st.s_m)
             act = np.flatnonzero(crowd.active)
-            people = People(crowd.pos[act], crowd.vel[act], crowd.radius[act],
-                            crowd.standing[act])
+            people = People(crowd.pos[act], crowd.vel[act], crowd.radius[act], crowd.standing[act])
             v, vy, w = demo.step(st, people, dt)
             s_hist[i] = st.s_m
             xy = np.array([st.x_m, st.y_m])
-            v_rep = (v + noise.normal(0, 0.004), vy + noise.normal(0, 0.002) if
-                     robot.holonomic else 0.0)
+            v_rep = (
+                v + noise.normal(0, 0.004),
+                vy + noise.normal(0, 0.002) if robot.holonomic else 0.0,
+            )
             w_rep = w + noise.normal(0, 0.003)
             bag.write_odom(t_ns, xy, st.yaw_rad, v_rep, w_rep)
             bag.write_tf(t_ns, xy, st.yaw_rad)
@@ -111,22 +112,32 @@ def simulate_bag(
             bag.write_joy(t_ns, axes, buttons)
             if i % lidar_every == 0 or (cam is not None and i % cam_every == 0):
                 circles = np.concatenate(
-                    [scene.circles, np.column_stack([crowd.pos[act], crowd.radius[act]])])
+                    [scene.circles, np.column_stack([crowd.pos[act], crowd.radius[act]])]
+                )
                 c_h = np.concatenate([scene.circle_height_m, np.full(len(act), PERSON_HEIGHT_M)])
                 c_m = np.concatenate([scene.circle_material, np.full(len(act), MAT_PERSON)])
                 c, s_ = np.cos(st.yaw_rad), np.sin(st.yaw_rad)
                 lx, ly, _ = robot.lidar_xyz_base_m
                 sensor_xy = xy + np.array([c * lx - s_ * ly, s_ * lx + c * ly])
-                obstacles = cull_obstacles(sensor_xy, scene.segs, scene.seg_height_m,
-                                           scene.seg_material, circles, c_h, c_m)
+                obstacles = cull_obstacles(
+                    sensor_xy,
+                    Obstacles(
+                        scene.segs, scene.seg_height_m, scene.seg_material, circles, c_h, c_m
+                    ),
+                )
                 if i % lidar_every == 0:
-                    bag.write_cloud(t_ns, lidar.scan(sensor_xy, st.yaw_rad, *obstacles))
+                    bag.write_cloud(t_ns, lidar.scan(sensor_xy, st.yaw_rad, obstacles))
                 if cam is not None and i % cam_every == 0:
-                    bag.write_image(t_ns, cam.render_jpeg(sensor_xy, st.yaw_rad, *obstacles))
+                    bag.write_image(t_ns, cam.render_jpeg(sensor_xy, st.yaw_rad, obstacles))
             if i % people_every == 0:
                 names = [f"p{pid}" for pid in crowd.pid[act]]
-                tags = [[sit_names[crowd.scripts[k].situation],
-                         "standing" if crowd.standing[k] else "walking"] for k in act]
+                tags = [
+                    [
+                        sit_names[crowd.scripts[k].situation],
+                        "standing" if crowd.standing[k] else "walking",
+                    ]
+                    for k in act
+                ]
                 bag.write_people(t_ns, names, crowd.pos[act], crowd.vel[act], tags)
             # Advance robot (midpoint heading) and pedestrians.
             yaw_mid = st.yaw_rad + 0.5 * w * dt

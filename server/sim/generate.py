@@ -27,8 +27,16 @@ from server.sim.sidecars import update_situations, update_synthetic_md, update_t
 GENERATOR_VERSION = 1
 
 CAMPUS_PLACES = (
-    "SimPlaza", "SimLibrary", "SimUnion", "SimGym", "SimHall", "SimTower", "SimQuad",
-    "SimCafe", "SimStadium", "SimMuseum",
+    "SimPlaza",
+    "SimLibrary",
+    "SimUnion",
+    "SimGym",
+    "SimHall",
+    "SimTower",
+    "SimQuad",
+    "SimCafe",
+    "SimStadium",
+    "SimMuseum",
 )
 LAB_PLACES = ("SimLab", "SimLabAnnex", "SimLabWest")
 
@@ -110,8 +118,15 @@ def generate(
 
         try:
             result = simulate_bag(
-                tmp, scene, spec, seed=seed, bag_id=bag_id, seconds=seconds,
-                lidar_h_res_deg=lidar_h_res_deg, camera=camera, marker=params,
+                tmp,
+                scene,
+                spec,
+                seed=seed,
+                bag_id=bag_id,
+                seconds=seconds,
+                lidar_h_res_deg=lidar_h_res_deg,
+                camera=camera,
+                marker=params,
                 progress=sub_progress,
             )
             if final.exists():  # appeared while we were writing: still never overwrite

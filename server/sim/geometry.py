@@ -6,14 +6,43 @@ package) and never loop over rays, segments or people in Python.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 NO_HIT = np.inf
 
 
-def cast_rays_segments(
-    origin_xy: np.ndarray, dirs_xy: np.ndarray, segs: np.ndarray
-) -> np.ndarray:
+class Obstacles(NamedTuple):
+    """What a sensor can hit: wall segments and round things (trees, people), each with a
+    height (m) and a material code (for intensity and colour)."""
+
+    segs: np.ndarray  # (M, 4) x0 y0 x1 y1
+    seg_height_m: np.ndarray  # (M,)
+    seg_material: np.ndarray  # (M,)
+    circles: np.ndarray  # (C, 3) x y radius
+    circle_height_m: np.ndarray  # (C,)
+    circle_material: np.ndarray  # (C,)
+
+
+def cast_rays(
+    origin_xy: np.ndarray, dirs_xy: np.ndarray, obstacles: Obstacles
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ranges (A, M + C) from ``origin_xy`` along each ray to every obstacle (``inf`` on a
+    miss), and the obstacles' heights and materials in the same column order."""
+    t = np.concatenate(
+        [
+            cast_rays_segments(origin_xy, dirs_xy, obstacles.segs),
+            cast_rays_circles(origin_xy, dirs_xy, obstacles.circles),
+        ],
+        axis=1,
+    )
+    height = np.concatenate([obstacles.seg_height_m, obstacles.circle_height_m])
+    material = np.concatenate([obstacles.seg_material, obstacles.circle_material])
+    return t, height, material
+
+
+def cast_rays_segments(origin_xy: np.ndarray, dirs_xy: np.ndarray, segs: np.ndarray) -> np.ndarray:
     """Range along each ray to each segment, ``inf`` where a ray misses it.
 
     origin_xy: (2,) ray origin; dirs_xy: (A, 2) unit directions; segs: (M, 4) x0 y0 x1 y1.

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from server.sim.config import LidarSpec
-from server.sim.geometry import cast_rays_circles, cast_rays_segments
+from server.sim.geometry import Obstacles, cast_rays
 
 # Return intensity per material (scene.MAT_*): ground, concrete, drywall, bench, tree,
 # person, table, gate (metal frame).
@@ -54,21 +54,13 @@ class Vlp16:
         self,
         sensor_xy: np.ndarray,
         sensor_yaw_rad: float,
-        segs: np.ndarray,
-        seg_height_m: np.ndarray,
-        seg_material: np.ndarray,
-        circles: np.ndarray,
-        circle_height_m: np.ndarray,
-        circle_material: np.ndarray,
+        obstacles: Obstacles,
     ) -> np.ndarray:
         """One revolution as a structured array of ``POINT_DTYPE`` (sensor frame)."""
         spec = self.spec
         ang = self.az_rad + sensor_yaw_rad
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        t_seg = cast_rays_segments(sensor_xy, dirs, segs)
-        t = np.concatenate([t_seg, cast_rays_circles(sensor_xy, dirs, circles)], axis=1)
-        height = np.concatenate([seg_height_m, circle_height_m])
-        material = np.concatenate([seg_material, circle_material])
+        t, height, material = cast_rays(sensor_xy, dirs, obstacles)
         seen = np.flatnonzero(np.isfinite(t).any(axis=0))  # objects hit by at least one ray
         t, height, material = t[:, seen], height[seen], material[seen]
         n_az, n_ring = len(ang), len(self.tan_e)
@@ -114,25 +106,30 @@ class Vlp16:
 
 def cull_obstacles(
     sensor_xy: np.ndarray,
-    segs: np.ndarray,
-    seg_height_m: np.ndarray,
-    seg_material: np.ndarray,
-    circles: np.ndarray,
-    circle_height_m: np.ndarray,
-    circle_material: np.ndarray,
+    obstacles: Obstacles,
     range_m: float = 100.0,
     circle_range_m: float = 45.0,
-) -> tuple[np.ndarray, ...]:
+) -> Obstacles:
     """Obstacles that can matter to a sensor at ``sensor_xy``.
 
     Thin round things (trees, people) further than ``circle_range_m`` span less than one
     2° azimuth step and are dropped to keep the cast cheap.
     """
+    segs, circles = obstacles.segs, obstacles.circles
     near = _segment_distances(sensor_xy, segs) < range_m if len(segs) else np.zeros(0, bool)
-    c_near = np.hypot(*(circles[:, :2] - sensor_xy).T) < circle_range_m if len(circles) else \
-        np.zeros(0, bool)
-    return (segs[near], seg_height_m[near], seg_material[near], circles[c_near],
-            circle_height_m[c_near], circle_material[c_near])
+    c_near = (
+        np.hypot(*(circles[:, :2] - sensor_xy).T) < circle_range_m
+        if len(circles)
+        else np.zeros(0, bool)
+    )
+    return Obstacles(
+        segs[near],
+        obstacles.seg_height_m[near],
+        obstacles.seg_material[near],
+        circles[c_near],
+        obstacles.circle_height_m[c_near],
+        obstacles.circle_material[c_near],
+    )
 
 
 def _segment_distances(xy: np.ndarray, segs: np.ndarray) -> np.ndarray:

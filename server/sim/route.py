@@ -234,8 +234,11 @@ def _features(scene, nodes, lane: Lane, pending, s_v, s_scale) -> tuple[RouteFea
             s_arr, _ = lane.project(centre[None], s_feat, 8.0, 8.0)
             k = int(lane.index(s_arr[0]))
             t = tuple(float(x) for x in lane.tangent[k])
-            feats.append(RouteFeature("gate", float(s_arr[0]), None, 0, False, t, t,
-                                      tuple(gate.centre_xy), gate))
+            feats.append(
+                RouteFeature(
+                    "gate", float(s_arr[0]), None, 0, False, t, t, tuple(gate.centre_xy), gate
+                )
+            )
             continue
         node_k += 1
         prev, node, nxt = nodes[node_k - 1], nodes[node_k], nodes[node_k + 1]
@@ -248,8 +251,16 @@ def _features(scene, nodes, lane: Lane, pending, s_v, s_scale) -> tuple[RouteFea
             blind = scene.corner_is_blind(node, quad)
         centre = scene.node_xy(node)
         s_arr, _ = lane.project(centre[None], s_feat, 8.0, 8.0)
-        feats.append(RouteFeature("node", float(s_arr[0]), node, cross, blind,
-                                  (float(d_in[0]), float(d_in[1])),
-                                  (float(d_out[0]), float(d_out[1])),
-                                  (float(centre[0]), float(centre[1]))))
+        feats.append(
+            RouteFeature(
+                "node",
+                float(s_arr[0]),
+                node,
+                cross,
+                blind,
+                (float(d_in[0]), float(d_in[1])),
+                (float(d_out[0]), float(d_out[1])),
+                (float(centre[0]), float(centre[1])),
+            )
+        )
     return tuple(sorted(feats, key=lambda f: f.s_m))

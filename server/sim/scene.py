@@ -211,8 +211,12 @@ def _campus_hedges(blocks: dict[Node, Block], b: _Builder) -> None:
     """Low L-shaped hedges at lawn corners: people keep to the paths round a crossing."""
     for block in blocks.values():
         ix0, iy0, ix1, iy1 = block.interior
-        for cx, cy, sx, sy in ((ix0, iy0, 1, 1), (ix1, iy0, -1, 1), (ix1, iy1, -1, -1),
-                               (ix0, iy1, 1, -1)):
+        for cx, cy, sx, sy in (
+            (ix0, iy0, 1, 1),
+            (ix1, iy0, -1, 1),
+            (ix1, iy1, -1, -1),
+            (ix0, iy1, 1, -1),
+        ):
             if block.rect is not None:
                 x0, y0, x1, y1 = block.rect
                 mx = (x0 - ix0) if sx > 0 else (ix1 - x1)
@@ -223,8 +227,11 @@ def _campus_hedges(blocks: dict[Node, Block], b: _Builder) -> None:
             else:
                 arm_x = arm_y = 6.0
             px, py = cx + sx * 0.3, cy + sy * 0.3
-            b.walls([(px, py, px + sx * arm_x, py), (px, py, px, py + sy * arm_y)],
-                    HEDGE_HEIGHT_M, MAT_TREE)
+            b.walls(
+                [(px, py, px + sx * arm_x, py), (px, py, px, py + sy * arm_y)],
+                HEDGE_HEIGHT_M,
+                MAT_TREE,
+            )
 
 
 def _campus_gates(rng, gx, gy, blocks, b: _Builder) -> list[Gate]:
@@ -248,8 +255,9 @@ def _campus_gates(rng, gx, gy, blocks, b: _Builder) -> list[Gate]:
             a, c = np.array([blo.rect[2], y]), np.array([bhi.rect[0], y])
             centre = (float(gx[i]), float(y))
             mid = gx[i] - blo.rect[2]
-        b.walls(wall_with_gaps(a, c, [(mid - gap / 2, mid + gap / 2)]), GATE_WALL_HEIGHT_M,
-                MAT_GATE)
+        b.walls(
+            wall_with_gaps(a, c, [(mid - gap / 2, mid + gap / 2)]), GATE_WALL_HEIGHT_M, MAT_GATE
+        )
         gates.append(Gate(edge, centre, gap))
     return gates
 
@@ -282,8 +290,13 @@ def _campus_trees(rng, gx, gy, wx, wy, blocks, gates, b: _Builder) -> None:
             while t < c:
                 xy = (t, gy[j] + side * off) if horizontal else (gx[i] + side * off, t)
                 if len(gate_xy) == 0 or np.min(np.hypot(*(gate_xy - xy).T)) > 4.0:
-                    b.circle(float(xy[0]), float(xy[1]), float(rng.uniform(0.15, 0.3)),
-                             float(rng.uniform(4.0, 8.0)), MAT_TREE)
+                    b.circle(
+                        float(xy[0]),
+                        float(xy[1]),
+                        float(rng.uniform(0.15, 0.3)),
+                        float(rng.uniform(4.0, 8.0)),
+                        MAT_TREE,
+                    )
                 t += rng.uniform(7.0, 13.0)
 
 
@@ -329,7 +342,8 @@ def _build_lab(rng: np.random.Generator) -> Scene:
             a, c = np.array([gx[i] - wx[i] / 2, y]), np.array([gx[i] + wx[i] / 2, y])
             centre = (float(gx[i]), float(y))
         half = float(np.hypot(*(c - a))) / 2
-        b.walls(wall_with_gaps(a, c, [(half - gap / 2, half + gap / 2)]), GATE_WALL_HEIGHT_M,
-                MAT_GATE)
+        b.walls(
+            wall_with_gaps(a, c, [(half - gap / 2, half + gap / 2)]), GATE_WALL_HEIGHT_M, MAT_GATE
+        )
         gates.append(Gate(edge, centre, gap))
     return Scene("lab", gx, gy, wx, wy, blocks=blocks, gates=tuple(gates), **b.arrays())

@@ -63,14 +63,26 @@ SCAND_TAGS: dict[str, str] = {
 
 # Order of SCAND's label list, used to sort a bag's tags.
 TAG_ORDER = [
-    "Against Traffic", "With Traffic", "Street Crossing", "Overtaking", "Sidewalk",
-    "Passing Conversational Groups", "Blind Corner", "Narrow Doorway",
-    "Crossing Stationary Queue", "Navigating Through Large Crowds",
+    "Against Traffic",
+    "With Traffic",
+    "Street Crossing",
+    "Overtaking",
+    "Sidewalk",
+    "Passing Conversational Groups",
+    "Blind Corner",
+    "Narrow Doorway",
+    "Crossing Stationary Queue",
+    "Navigating Through Large Crowds",
 ]
 
 MID_CAMPUS = (
-    "frontal_approach", "with_traffic", "against_traffic", "overtaking",
-    "crossing_stationary_queue", "passing_conversational_groups", "large_crowd",
+    "frontal_approach",
+    "with_traffic",
+    "against_traffic",
+    "overtaking",
+    "crossing_stationary_queue",
+    "passing_conversational_groups",
+    "large_crowd",
 )
 MID_LAB = ("frontal_approach", "with_traffic", "against_traffic")
 
@@ -145,9 +157,15 @@ class _Stager:
     def add(self, sit: int, start, waypoints, speed, trigger, standing=False, leave=np.inf):
         self.scripts.append(
             PedestrianScript(
-                pid=len(self.scripts) + 1, situation=sit, start_xy=start, waypoints=waypoints,
-                speed_mps=float(speed), radius_m=self.radius(), trigger_s_m=float(trigger),
-                standing=standing, leave_s_m=float(leave),
+                pid=len(self.scripts) + 1,
+                situation=sit,
+                start_xy=start,
+                waypoints=waypoints,
+                speed_mps=float(speed),
+                radius_m=self.radius(),
+                trigger_s_m=float(trigger),
+                standing=standing,
+                leave_s_m=float(leave),
             )
         )
 
@@ -174,7 +192,10 @@ class _Stager:
 
 
 def plan_situations(
-    route: Route, family: str, rng: np.random.Generator, robot: RobotSpec,
+    route: Route,
+    family: str,
+    rng: np.random.Generator,
+    robot: RobotSpec,
     scene: Scene | None = None,
 ) -> tuple[list[SituationPlan], list[PedestrianScript]]:
     """Place situations along the lane and script their pedestrians.
@@ -263,14 +284,22 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
             start = node - perp * dist + along
             if reach_out >= 6.0:
                 far = min(24.0, reach_out - 0.8)
-                wps = [tuple(node + along), tuple(node + perp * min(12.0, far) + along),
-                       tuple(node + perp * far + along)]
+                wps = [
+                    tuple(node + along),
+                    tuple(node + perp * min(12.0, far) + along),
+                    tuple(node + perp * far + along),
+                ]
             else:  # no way on: turn towards the robot, keeping to its left half, and pass it
                 lc = 0.45 * st.half_width(s_a)
                 wps = [st.xy(s_a, lc)] + st.path(s_a, s_a - 22.0, lc)
             trigger = s_a - 3.0 - st.v_exp * (dist / v)
-            st.add(sit, (float(start[0]), float(start[1])),
-                   [(float(x), float(y)) for x, y in wps], v, trigger)
+            st.add(
+                sit,
+                (float(start[0]), float(start[1])),
+                [(float(x), float(y)) for x, y in wps],
+                v,
+                trigger,
+            )
     elif plan.name == "blind_corner":
         node = np.asarray(f.centre_xy)
         d_in = np.asarray(f.dir_in, dtype=float)
@@ -283,8 +312,13 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
         back = min(24.0, st.reach(f.node, -d_in) - 0.8)
         wps = [node + right_out * lat * 0.5, node - d_in * min(6.0, back), node - d_in * back]
         trigger = s_a - 4.5 - 0.6 * st.v_exp * (dist / v)
-        st.add(sit, (float(start[0]), float(start[1])),
-               [(float(p[0]), float(p[1])) for p in wps], v, trigger)
+        st.add(
+            sit,
+            (float(start[0]), float(start[1])),
+            [(float(p[0]), float(p[1])) for p in wps],
+            v,
+            trigger,
+        )
 
 
 def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> bool:
@@ -293,7 +327,7 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
     hw = st.half_width(s_a)
     if name == "frontal_approach":
         v = st.walker_speed()
-        lc = float(rng.uniform(-0.35, 0.1)) if family == "campus" else float(rng.uniform(-.2, .2))
+        lc = float(rng.uniform(-0.35, 0.1)) if family == "campus" else float(rng.uniform(-0.2, 0.2))
         d0 = 14.0
         trigger = s_a - st.v_exp * (d0 / v)
         st.add(sit, st.xy(s_a + d0, lc), st.path(s_a + d0, s_a - 26.0, lc), v, trigger)
@@ -306,8 +340,13 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
         for _ in range(n):
             lc = float(rng.uniform(0.05, max(0.1, hw - 0.35)))
             d0 = 14.0 + gap
-            st.add(sit, st.xy(s_a + d0, lc), st.path(s_a + d0, s_a - 26.0 - gap, lc),
-                   v_stream * float(rng.uniform(0.92, 1.08)), trigger)
+            st.add(
+                sit,
+                st.xy(s_a + d0, lc),
+                st.path(s_a + d0, s_a - 26.0 - gap, lc),
+                v_stream * float(rng.uniform(0.92, 1.08)),
+                trigger,
+            )
             gap += float(rng.uniform(1.5, 3.0))
         return True
     if name == "with_traffic":
@@ -318,8 +357,13 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
             d0 = float(rng.uniform(1.0, 5.0))
             wps = st.path(s_a + d0, s_a + 30.0, float(lcs[k]))
             wps.append(st.exit_xy(s_a + 31.0, 1 if k % 2 else -1))
-            st.add(sit, st.xy(s_a + d0, float(lcs[k])), wps, v * float(rng.uniform(0.97, 1.03)),
-                   s_a - 5.0)
+            st.add(
+                sit,
+                st.xy(s_a + d0, float(lcs[k])),
+                wps,
+                v * float(rng.uniform(0.97, 1.03)),
+                s_a - 5.0,
+            )
         return True
     if name == "overtaking":
         if family != "campus" or hw * 2 < 3.0:
@@ -343,8 +387,15 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
         n = min(n, 8)
         for q in range(n):
             jitter = float(rng.uniform(-0.08, 0.08))
-            st.add(sit, st.xy(s_a + jitter, l_head + q * spacing - off), [], 0.0, s_a - 35.0,
-                   standing=True, leave=s_a + 25.0)
+            st.add(
+                sit,
+                st.xy(s_a + jitter, l_head + q * spacing - off),
+                [],
+                0.0,
+                s_a - 35.0,
+                standing=True,
+                leave=s_a + 25.0,
+            )
         return True
     if name == "passing_conversational_groups":
         n_groups = 1 if rng.random() < 0.5 else 2
@@ -366,8 +417,15 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
             for m in range(members):
                 a = phase + 2 * np.pi * m / members
                 p = centre + ring_r * np.array([np.cos(a), np.sin(a)])
-                st.add(sit, (float(p[0]), float(p[1])), [], 0.0, s_a - 35.0, standing=True,
-                       leave=s_g + 25.0)
+                st.add(
+                    sit,
+                    (float(p[0]), float(p[1])),
+                    [],
+                    0.0,
+                    s_a - 35.0,
+                    standing=True,
+                    leave=s_g + 25.0,
+                )
             placed += 1
         return placed > 0
     if name == "large_crowd":
@@ -380,8 +438,7 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
             lc = float(rng.uniform(-(hw - 0.3), hw - 0.3))
             if kind == 0 or kind == 1 and q > n - 3:  # oncoming
                 d0 = float(rng.uniform(8.0, 30.0))
-                st.add(sit, st.xy(s_a + d0, lc), st.path(s_a + d0, s_a - 25.0, lc), v,
-                       s_a - 8.0)
+                st.add(sit, st.xy(s_a + d0, lc), st.path(s_a + d0, s_a - 25.0, lc), v, s_a - 8.0)
             elif kind == 1:  # same way, slower
                 d0 = float(rng.uniform(1.0, 12.0))
                 wps = st.path(s_a + d0, s_a + 28.0, lc) + [st.exit_xy(s_a + 29.0, -1)]
@@ -389,8 +446,12 @@ def _stage_mid(st: _Stager, sit: int, name: str, s_a: float, family: str) -> boo
             else:  # crossing the walkway from lawn to lawn
                 d0 = float(rng.uniform(6.0, 22.0))
                 side = 1 if rng.random() < 0.5 else -1
-                st.add(sit, st.exit_xy(s_a + d0, side),
-                       [st.xy(s_a + d0 + 1.0, 0.0), st.exit_xy(s_a + d0 + 2.0, -side)],
-                       v * 0.9, s_a - 2.0 + d0 * 0.4)
+                st.add(
+                    sit,
+                    st.exit_xy(s_a + d0, side),
+                    [st.xy(s_a + d0 + 1.0, 0.0), st.exit_xy(s_a + d0 + 2.0, -side)],
+                    v * 0.9,
+                    s_a - 2.0 + d0 * 0.4,
+                )
         return True
     raise ValueError(f"unknown situation {name!r}")
