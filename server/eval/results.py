@@ -17,6 +17,7 @@ class ScoreRow:
 
     scenario_id: int
     bag: str
+    bag_id: int
     synthetic: bool
     t_s: float
     tags: tuple[str, ...]  # SCAND-style, per bag
@@ -44,6 +45,7 @@ def load_scores(
                 Bag.synthetic,
                 Bag.tags,
                 PlannerConfig.planner,
+                Bag.id,
             )
             .join(Scenario, Score.scenario_id == Scenario.id)
             .join(Bag, Scenario.bag_id == Bag.id)
@@ -55,12 +57,13 @@ def load_scores(
         if planner_config_ids is not None:
             q = q.where(col(Score.planner_config_id).in_(planner_config_ids))
         out = []
-        for sc, t_s, labels, bag, syn, tags, planner in session.exec(q).all():
+        for sc, t_s, labels, bag, syn, tags, planner, bag_id in session.exec(q).all():
             tag_set = set(tags or ())
             out.append(
                 ScoreRow(
                     scenario_id=sc.scenario_id,
                     bag=bag,
+                    bag_id=bag_id,
                     synthetic=bool(syn),
                     t_s=t_s,
                     tags=tuple(tags or ()),
