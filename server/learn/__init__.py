@@ -1,0 +1,3 @@
+"""Learned planners: BEV tensors, caches, splits, models, training, checkpoints, switching
+and playback.
+"""

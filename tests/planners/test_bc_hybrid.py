@@ -1,0 +1,157 @@
+"""The bc and hybrid planners: checkpoints found through the settings, switching by p_compliant."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from sqlmodel import Session, select
+
+from server.data.queries import load_scenario
+from server.db.models import Dataset
+from server.db.models import Scenario as ScenarioRow
+from server.learn.checkpoints import (
+    CHECKPOINT_FORMAT,
+    CheckpointError,
+    checkpoint_path,
+    net_payload,
+    register,
+    save_file,
+)
+from server.learn.models import BCNet, ClassifierNet, ModelSpec
+from server.learn.train import train_model
+from server.planners.bc import BCConfig, BCPlanner
+from server.planners.hybrid import HybridConfig, HybridPlanner
+from server.planners.move_base import MoveBasePlanner
+from tests.learn import TINY, TINY_BEV, engine_on_copy, prepared_root
+
+
+@pytest.fixture(scope="session")
+def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return prepared_root(tmp_path_factory)
+
+
+@pytest.fixture
+def engine(home: Path, learn_root: Path):  # noqa: ANN201 - overrides conftest's empty engine
+    return engine_on_copy(home, learn_root)
+
+
+@pytest.fixture(autouse=True)
+def one_thread() -> Iterator[None]:
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def fixed_hybrid(engine, home: Path, name: str, logit_compliant: float) -> None:
+    """A hybrid checkpoint whose classifier outputs logits (0, logit_compliant) everywhere and
+    whose BC is the untrained straight line to the goal."""
+    spec = ModelSpec(in_channels=TINY_BEV.shape[0], state_dim=TINY_BEV.state_dim, width=8)
+    bc, clf = BCNet(spec), ClassifierNet(spec)
+    with torch.no_grad():
+        clf.head[-1].weight.zero_()
+        clf.head[-1].bias.copy_(torch.tensor([0.0, logit_compliant]))
+    bev = TINY_BEV.to_dict()
+    path = checkpoint_path(home, name)
+    meta = {"name": name, "dataset": "campus"}
+    nets = {
+        "bc": {**net_payload("bc", bc), "bev": bev},
+        "classifier": {**net_payload("classifier", clf), "bev": bev},
+    }
+    save_file(
+        {
+            "format": CHECKPOINT_FORMAT,
+            "kind": "hybrid",
+            "nets": nets,
+            "meta": meta,
+            "finished": True,
+        },
+        path,
+    )
+    with Session(engine) as s:
+        ds_id = s.exec(select(Dataset.id).where(Dataset.name == "campus")).one()
+    register(
+        engine,
+        name=name,
+        kind="hybrid",
+        dataset_id=ds_id,
+        split_id=None,
+        path_rel=str(path.relative_to(home)),
+        config={},
+        metrics={},
+        code_version="test",
+    )
+
+
+def some_scenario(engine, k: int = 5):  # noqa: ANN201
+    with Session(engine) as s:
+        sid = s.exec(
+            select(ScenarioRow.id).where(ScenarioRow.bag_id == 4, ScenarioRow.k == k)
+        ).one()
+    return load_scenario(engine, sid)
+
+
+@pytest.mark.parametrize(
+    ("logit", "threshold", "vote"),
+    [
+        (2.0, 0.5, "move_base"),  # p = 0.881 >= 0.5
+        (2.0, 0.9, "bc"),  # p = 0.881 < 0.9
+        (-1.0, 0.2, "move_base"),  # p = 0.269 >= 0.2
+        (-1.0, 0.5, "bc"),
+        (0.0, 0.5, "move_base"),  # p = 0.5 exactly: at the threshold move_base is trusted
+    ],
+)
+def test_hybrid_picks_by_p_compliant(
+    engine, home: Path, logit: float, threshold: float, vote: str
+) -> None:
+    fixed_hybrid(engine, home, "fixed", logit)
+    sc = some_scenario(engine)
+    out = HybridPlanner(HybridConfig(checkpoint="fixed", threshold=threshold)).plan(sc)
+    lay = out.layers
+    assert lay["p_compliant"] == pytest.approx(1.0 / (1.0 + math.exp(-logit)), abs=1e-9)
+    assert lay["vote"] == vote
+    mb = MoveBasePlanner().plan(sc).path_robot
+    np.testing.assert_array_equal(lay["paths"]["move_base"], mb)
+    bc = lay["paths"]["bc"]
+    assert bc.shape == (17, 2) and np.array_equal(bc[0], [0.0, 0.0])
+    np.testing.assert_allclose(bc[-1], sc.goal_robot, atol=1e-5)  # straight-line BC
+    np.testing.assert_array_equal(out.path_robot, mb if vote == "move_base" else bc)
+    assert lay["costmap"] is not None and out.duration_s > 0
+
+
+def test_planners_refuse_missing_or_wrong_checkpoints(engine, home: Path) -> None:
+    with pytest.raises(CheckpointError, match="set the checkpoint parameter.*known bc"):
+        BCPlanner(BCConfig())
+    with pytest.raises(CheckpointError, match="no checkpoint named 'ghost'.*none"):
+        HybridPlanner(HybridConfig(checkpoint="ghost"))
+    fixed_hybrid(engine, home, "fixed", 0.0)
+    row = train_model("bc", engine=engine, home=home, dataset="campus", config=TINY)
+    with pytest.raises(CheckpointError, match="is a bc checkpoint; this planner needs hybrid"):
+        HybridPlanner(HybridConfig(checkpoint=row.name))
+    with pytest.raises(ValueError, match="threshold"):
+        HybridConfig(checkpoint="fixed", threshold=1.5)
+
+
+def test_trained_planners_plan_from_the_scenario_alone(engine, home: Path) -> None:
+    bc_row = train_model("bc", engine=engine, home=home, dataset="campus", config=TINY)
+    hyb_row = train_model("hybrid", engine=engine, home=home, dataset="campus", config=TINY)
+    sc = some_scenario(engine, k=8)
+    bc = BCPlanner(BCConfig(checkpoint=bc_row.name)).plan(sc)
+    assert bc.path_robot.shape == (17, 2) and np.array_equal(bc.path_robot[0], [0.0, 0.0])
+    assert np.linalg.norm(bc.path_robot[-1] - sc.goal_robot) < 1.5
+    # By id, and the same prediction twice (cached networks, no state between calls).
+    again = BCPlanner(BCConfig(checkpoint=str(bc_row.id))).plan(sc)
+    np.testing.assert_array_equal(again.path_robot, bc.path_robot)
+    hyb = HybridPlanner(HybridConfig(checkpoint=hyb_row.name))
+    out = hyb.plan(sc)
+    assert set(out.layers) >= {"vote", "p_compliant", "paths", "costmap"}
+    assert 0.0 <= out.layers["p_compliant"] <= 1.0
+    assert set(out.layers["paths"]) == {"move_base", "bc"}
+    # A hybrid checkpoint used by the bc planner gives its D^N-trained BC.
+    dn = BCPlanner(BCConfig(checkpoint=hyb_row.name)).plan(sc)
+    np.testing.assert_array_equal(dn.path_robot, out.layers["paths"]["bc"])
