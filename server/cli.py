@@ -680,6 +680,19 @@ def report(
     ] = None,
     eps: Annotated[float, typer.Option(help="Compliance threshold (m).")] = 1.0,
     deviation: Annotated[float, typer.Option(help="Significant-deviation threshold (m).")] = 3.0,
+    learning: Annotated[
+        bool,
+        typer.Option(
+            "--learning",
+            help="Also the paper's second figure: move_base, bc and hybrid on the in-distribution test split and on --ood, side by side.",
+        ),
+    ] = False,
+    ood: Annotated[
+        str | None, typer.Option(help="Out-of-distribution dataset for --learning.")
+    ] = None,
+    split: Annotated[
+        str, typer.Option(help="Learning split whose test bags are in-distribution (--learning).")
+    ] = "default",
 ) -> None:
     """Write the case-study report: CDF figure (PNG, SVG), tables, per-scenario CSV and Parquet.
 
@@ -700,8 +713,251 @@ def report(
         raise _fail(str(exc)) from exc
     for f in files.files:
         out.print(str(f), highlight=False)
+    if learning:
+        from server.eval.learning_report import write_learning_report
+
+        try:
+            lr = write_learning_report(
+                engine, dataset, ood, out_dir, split=split, eps=eps, deviation=deviation
+            )
+        except ValueError as exc:
+            raise _fail(str(exc)) from exc
+        for f in lr.files:
+            out.print(str(f), highlight=False)
     if files.synthetic:
         err.print("note: SYNTHETIC data (generated bags); the report says so.", highlight=False)
+
+
+# -------------------------------------------------------------------------------- learning
+@app.command()
+def train(
+    kind: Annotated[
+        str,
+        typer.Argument(
+            help="'bc' (behaviour cloning), 'classifier' (is move_base compliant here?) or 'hybrid' (BC on the non-compliant subset, bundled with a classifier)."
+        ),
+    ],
+    dataset: Annotated[
+        str, typer.Option(help="Dataset to train on (split by bag into train/val/test).")
+    ],
+    name: Annotated[
+        str | None, typer.Option(help="Checkpoint name (default <kind>-<dataset>-<config hash>).")
+    ] = None,
+    ood: Annotated[
+        str | None,
+        typer.Option(help="Out-of-distribution dataset to report metrics on (e.g. a lab family)."),
+    ] = None,
+    split: Annotated[
+        str, typer.Option(help="Name of the by-bag split (created on first use).")
+    ] = "default",
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Training parameter key=value (e.g. epochs=20, loss=soft_hausdorff, bev.resolution_m=0.05); repeatable.",
+        ),
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML/JSON training parameters.")] = None,
+    resume: Annotated[
+        bool, typer.Option(help="Continue an interrupted run with the same name and parameters.")
+    ] = True,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print the checkpoint record as JSON.")
+    ] = False,
+) -> None:
+    """Train a learned planner and register its checkpoint.
+
+    The classifier's labels are c_t = 1 iff the stored move_base Hausdorff ≤ ε (1 m), so run
+    `sidewalk evaluate --dataset NAME --planners move_base` first. Splits are by bag with a
+    fixed seed and stored with the dataset; training stops early on the validation loss and
+    resumes from its last epoch when interrupted. Example:
+
+        sidewalk train classifier --dataset demo-campus --ood demo-lab
+    """
+    import yaml
+
+    from server.learn.train import KINDS, TrainConfig, TrainError, train_model
+    from server.planners.registry import PlannerError, apply_overrides, flat_params, parse_set
+    from server.settings import get_settings
+
+    if kind not in KINDS:
+        raise _fail(f"KIND must be one of {', '.join(KINDS)} (got '{kind}')")
+    try:
+        params: dict[str, Any] = {}
+        if config is not None:
+            loaded = yaml.safe_load(config.read_text()) or {}
+            if not isinstance(loaded, dict):
+                raise PlannerError(f"{config}: expected a mapping of parameter: value")
+            params.update(loaded)
+        params.update(parse_set(set_ or []))
+        if ood:
+            params["ood_dataset"] = ood
+        cfg = apply_overrides(TrainConfig(), flat_params(params), "train")
+    except (PlannerError, OSError, yaml.YAMLError) as exc:
+        raise _fail(str(exc)) from exc
+    engine = _db()
+    with _progress() as prog:
+        tasks: dict[str, Any] = {}
+
+        def on_event(ev: Any) -> None:
+            key = "cache" if ev.stage == "cache" else f"{ev.kind} epoch"
+            if ev.stage == "cache":
+                if key not in tasks:
+                    tasks[key] = prog.add_task("build BEV cache", total=max(ev.total, 1))
+                prog.update(tasks[key], completed=ev.done)
+            elif ev.stage == "batch":
+                label = f"train {ev.kind} epoch {ev.epoch}/{ev.n_epochs}"
+                if key not in tasks:
+                    tasks[key] = prog.add_task(label, total=max(ev.n_batches, 1))
+                prog.update(
+                    tasks[key], description=label, completed=ev.batch, total=max(ev.n_batches, 1)
+                )
+            elif ev.stage == "epoch" and ev.val_loss is not None:
+                err.print(
+                    f"{ev.kind} epoch {ev.epoch}: train loss {ev.loss:.4f}, "
+                    f"val loss {ev.val_loss:.4f}",
+                    highlight=False,
+                )
+
+        try:
+            ckpt = train_model(
+                kind,
+                engine=engine,
+                home=get_settings().home,
+                dataset=dataset,  # type: ignore[arg-type]
+                name=name,
+                config=cfg,
+                split=split,
+                progress=on_event,
+                resume=resume,
+            )
+        except (TrainError, ValueError, LookupError) as exc:
+            raise _fail(str(exc)) from exc
+    record = {
+        "id": ckpt.id,
+        "name": ckpt.name,
+        "kind": ckpt.kind,
+        "path": ckpt.path,
+        "metrics": ckpt.metrics,
+    }
+    if as_json:
+        sys.stdout.write(json.dumps(record, default=str) + "\n")
+        return
+    out.print(
+        f"checkpoint {ckpt.name} (id {ckpt.id}) → $SIDEWALK_HOME/{ckpt.path}", highlight=False
+    )
+    out.print_json(json.dumps(ckpt.metrics, default=str))
+
+
+@app.command()
+def checkpoints(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List the registered checkpoints (planners load them by name or id)."""
+    from sqlmodel import Session, select
+
+    from server.db.models import Checkpoint, Dataset
+
+    engine = _db()
+    with Session(engine) as session:
+        rows = session.exec(select(Checkpoint, Dataset.name).join(Dataset)).all()
+    items = [
+        {
+            "id": c.id,
+            "name": c.name,
+            "kind": c.kind,
+            "dataset": d,
+            "path": c.path,
+            "created_at": c.created_at.isoformat(),
+            "code_version": c.code_version,
+        }
+        for c, d in rows
+    ]
+    if as_json:
+        _print_json(items)
+        return
+    table = Table(title="checkpoints")
+    for col_name in ("id", "name", "kind", "dataset", "created"):
+        table.add_column(col_name, overflow="fold")
+    for i in items:
+        table.add_row(str(i["id"]), i["name"], i["kind"], i["dataset"], i["created_at"][:19])
+    out.print(table)
+
+
+@app.command()
+def playback(
+    bag: Annotated[int, typer.Option(help="Bag id (see `sidewalk scenarios --json`: bag_id).")],
+    planner: Annotated[
+        str, typer.Option(help="A switching planner that votes (hybrid).")
+    ] = "hybrid",
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Planner parameter key=value, e.g. checkpoint=hybrid-demo-campus-…; repeatable.",
+        ),
+    ] = None,
+    window_n: Annotated[int, typer.Option(help="Hysteresis: votes over the past n steps.")] = 5,
+    vote_threshold: Annotated[
+        float,
+        typer.Option(help="Hysteresis: share r of the window needed to switch (0.5 < r ≤ 1)."),
+    ] = 0.6,
+    safety_distance: Annotated[
+        float,
+        typer.Option(
+            help="Safety override: within p metres of an obstacle use the geometric planner…"
+        ),
+    ] = 0.5,
+    safety_hold: Annotated[float, typer.Option(help="…for the next t seconds.")] = 2.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the run summary as JSON.")] = False,
+) -> None:
+    """Play a bag's consecutive scenarios through a switching planner with hysteresis voting
+    and the safety override, and record which planner was active when (stored for review)."""
+    from server.learn.playback import PlaybackError, playback_summary
+    from server.learn.playback import playback as run_playback
+    from server.learn.switching import SwitchingConfig
+    from server.planners.registry import PlannerError, parse_set
+    from server.settings import get_settings
+
+    try:
+        sw = SwitchingConfig(
+            window_n=window_n,
+            vote_threshold_r=vote_threshold,
+            safety_distance_m=safety_distance,
+            safety_hold_s=safety_hold,
+        )
+        overrides = parse_set(set_ or [])
+    except (ValueError, PlannerError) as exc:
+        raise _fail(str(exc)) from exc
+    engine = _db()
+    with _progress() as prog:
+        task = prog.add_task(f"playback bag {bag} with {planner}", total=1)
+
+        def on_progress(done: int, total: int) -> None:
+            prog.update(task, completed=done, total=max(total, 1))
+
+        try:
+            run_id = run_playback(
+                engine,
+                get_settings().home,
+                bag,
+                planner=planner,
+                overrides=overrides,
+                switching=sw,
+                progress=on_progress,
+            )
+        except (PlaybackError, PlannerError, ValueError, LookupError) as exc:
+            raise _fail(str(exc)) from exc
+    summary = playback_summary(engine, run_id)
+    if as_json:
+        sys.stdout.write(json.dumps({"run_id": run_id, **summary}, default=str) + "\n")
+        return
+    out.print(
+        f"playback run {run_id}: {summary['n_steps']} steps, "
+        f"{summary['n_switches']} switches, {summary['n_override_steps']} override steps",
+        highlight=False,
+    )
+    out.print_json(json.dumps(summary.get("per_planner", {}), default=str))
 
 
 @app.command("planners")

@@ -8,6 +8,8 @@ scenarios so a worker opens each bag's arrays once.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -76,6 +78,16 @@ def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float | None]:
         "ade": ade,
         "fde": fde,
     }
+
+
+def _one_thread_per_worker() -> None:
+    """Workers already fill the cores: nested BLAS/OpenMP/torch threads only contend (and
+    OpenMP spin-waits), which made a 2 ms network forward take ~40 ms."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    os.environ["MKL_NUM_THREADS"] = "1"
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
 
 
 def _run_work(work: _Work) -> list[dict[str, Any]]:
@@ -181,7 +193,7 @@ def evaluate(
                 if progress is not None:
                     progress(spec.name, n_done, total)
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with ProcessPoolExecutor(max_workers=jobs, initializer=_one_thread_per_worker) as pool:
                 futures = [pool.submit(_run_work, w) for w in works]
                 for fut in as_completed(futures):
                     res = fut.result()

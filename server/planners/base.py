@@ -58,3 +58,18 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return str(value)
+
+
+def densify_path(path_robot: np.ndarray, spacing_m: float) -> np.ndarray:
+    """The same polyline with points inserted so that consecutive points are at most
+    ``spacing_m`` apart (the original vertices kept). Hausdorff compares point sets, so a
+    sparse path (e.g. K network waypoints) would otherwise be penalised for its sampling
+    rather than its shape. ``spacing_m <= 0`` returns the path unchanged."""
+    path = np.asarray(path_robot, dtype=np.float64)
+    if spacing_m <= 0 or path.shape[0] < 2:
+        return path
+    seg = np.diff(path, axis=0)
+    n = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing_m).astype(int), 1)
+    f = np.concatenate([np.arange(k) / k for k in n])  # fractions along each segment
+    start = np.repeat(np.arange(len(n)), n)
+    return np.vstack([path[start] + f[:, None] * seg[start], path[-1:]])

@@ -22,7 +22,7 @@ from torch import nn
 from server.data.scenarios import Scenario
 from server.learn.bev import BEVConfig, scenario_bev, scenario_state
 from server.learn.checkpoints import CheckpointError, find_checkpoint, nets_from_payload, read_file
-from server.planners.base import PlanResult
+from server.planners.base import PlanResult, densify_path
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,7 @@ class BCConfig:
 
     checkpoint: str = ""  # name or id of a bc (or hybrid) checkpoint; required
     device: str = "cpu"  # torch device for inference ("cuda" where available)
+    spacing_m: float = 0.05  # m; the K waypoints are densified to this (0: raw waypoints)
 
 
 @dataclass(frozen=True)
@@ -108,4 +109,5 @@ class BCPlanner:
         t0 = time.perf_counter()
         bev = self._nets.bev["bc"]
         path = bc_waypoints(self._nets.nets["bc"], net_inputs(scenario, bev, self.config.device))
+        path = densify_path(path, self.config.spacing_m)
         return PlanResult(path, time.perf_counter() - t0, {"checkpoint": self._nets.name})

@@ -23,7 +23,7 @@ from typing import ClassVar
 import torch
 
 from server.data.scenarios import Scenario
-from server.planners.base import PlanResult
+from server.planners.base import PlanResult, densify_path
 from server.planners.bc import bc_waypoints, load_nets, net_inputs
 from server.planners.move_base import MoveBaseConfig, MoveBasePlanner
 
@@ -35,6 +35,7 @@ class HybridConfig:
     checkpoint: str = ""  # name or id of a hybrid checkpoint (classifier + D^N BC); required
     threshold: float = 0.5  # p_compliant at or above which move_base's plan is used
     device: str = "cpu"  # torch device for inference
+    spacing_m: float = 0.05  # m; BC's K waypoints are densified to this (0: raw waypoints)
     move_base: MoveBaseConfig = field(default_factory=MoveBaseConfig)  # the geometric planner
 
     def __post_init__(self) -> None:
@@ -68,7 +69,7 @@ class HybridPlanner:
         t0 = time.perf_counter()
         dev = self.config.device
         bc_in = net_inputs(scenario, self._nets.bev["bc"], dev)
-        bc_path = bc_waypoints(self._nets.nets["bc"], bc_in)
+        bc_path = densify_path(bc_waypoints(self._nets.nets["bc"], bc_in), self.config.spacing_m)
         same_bev = self._nets.bev["classifier"] == self._nets.bev["bc"]
         p = self.p_compliant(scenario, bc_in if same_bev else None)
         mb = self._move_base.plan(scenario)

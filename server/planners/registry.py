@@ -78,12 +78,12 @@ def _coerce(current: Any, raw: Any, where: str) -> Any:
     return raw
 
 
-def _flat_params(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def flat_params(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested mappings (from a YAML file) as dotted keys."""
     out: dict[str, Any] = {}
     for k, v in params.items():
         if isinstance(v, dict):
-            out.update(_flat_params(v, f"{prefix}{k}."))
+            out.update(flat_params(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out
@@ -144,8 +144,8 @@ def make_planner(
             msg = f"{config_file}: expected a mapping of parameter: value"
             raise PlannerError(msg)
         section = loaded.get(name)
-        params.update(_flat_params(section if isinstance(section, dict) else loaded))
-    params.update(_flat_params(overrides or {}))
+        params.update(flat_params(section if isinstance(section, dict) else loaded))
+    params.update(flat_params(overrides or {}))
     try:
         default = cls.Config()
     except (TypeError, ValueError) as exc:

@@ -44,8 +44,14 @@ class ProxemicConfig:
 
 
 def gaussian(
-    x: np.ndarray, y: np.ndarray, x0: float, y0: float, amplitude: float, varx: float,
-    vary: float, skew: float,
+    x: np.ndarray,
+    y: np.ndarray,
+    x0: float,
+    y0: float,
+    amplitude: float,
+    varx: float,
+    vary: float,
+    skew: float,
 ) -> np.ndarray:
     """proxemic_layer.cpp ``gaussian``: the Gaussian in the frame rotated by ``skew``."""
     dx, dy = x - x0, y - y0
@@ -101,8 +107,9 @@ def proxemic_layer(
         x = (ox + res / 2 + i * res)[None, :]
         y = (oy + res / 2 + j * res)[:, None]
         diff = shortest_angular_distance(angle, np.arctan2(y - cy, x - cx))
-        front = gaussian(x, y, cx, cy, cfg.amplitude, cfg.covariance * factor, cfg.covariance,
-                         angle)
+        front = gaussian(
+            x, y, cx, cy, cfg.amplitude, cfg.covariance * factor, cfg.covariance, angle
+        )
         rear = gaussian(x, y, cx, cy, cfg.amplitude, cfg.covariance, cfg.covariance, 0.0)
         a = np.where(np.abs(diff) < math.pi / 2, front, rear)
         value = np.where(a >= cfg.cutoff, np.floor(a), 0).astype(np.uint8)

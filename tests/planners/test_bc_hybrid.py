@@ -111,7 +111,9 @@ def test_hybrid_picks_by_p_compliant(
 ) -> None:
     fixed_hybrid(engine, home, "fixed", logit)
     sc = some_scenario(engine)
-    out = HybridPlanner(HybridConfig(checkpoint="fixed", threshold=threshold)).plan(sc)
+    out = HybridPlanner(HybridConfig(checkpoint="fixed", threshold=threshold, spacing_m=0.0)).plan(
+        sc
+    )
     lay = out.layers
     assert lay["p_compliant"] == pytest.approx(1.0 / (1.0 + math.exp(-logit)), abs=1e-9)
     assert lay["vote"] == vote
@@ -141,17 +143,17 @@ def test_trained_planners_plan_from_the_scenario_alone(engine, home: Path) -> No
     bc_row = train_model("bc", engine=engine, home=home, dataset="campus", config=TINY)
     hyb_row = train_model("hybrid", engine=engine, home=home, dataset="campus", config=TINY)
     sc = some_scenario(engine, k=8)
-    bc = BCPlanner(BCConfig(checkpoint=bc_row.name)).plan(sc)
+    bc = BCPlanner(BCConfig(checkpoint=bc_row.name, spacing_m=0.0)).plan(sc)
     assert bc.path_robot.shape == (17, 2) and np.array_equal(bc.path_robot[0], [0.0, 0.0])
     assert np.linalg.norm(bc.path_robot[-1] - sc.goal_robot) < 1.5
     # By id, and the same prediction twice (cached networks, no state between calls).
-    again = BCPlanner(BCConfig(checkpoint=str(bc_row.id))).plan(sc)
+    again = BCPlanner(BCConfig(checkpoint=str(bc_row.id), spacing_m=0.0)).plan(sc)
     np.testing.assert_array_equal(again.path_robot, bc.path_robot)
-    hyb = HybridPlanner(HybridConfig(checkpoint=hyb_row.name))
+    hyb = HybridPlanner(HybridConfig(checkpoint=hyb_row.name, spacing_m=0.0))
     out = hyb.plan(sc)
     assert set(out.layers) >= {"vote", "p_compliant", "paths", "costmap"}
     assert 0.0 <= out.layers["p_compliant"] <= 1.0
     assert set(out.layers["paths"]) == {"move_base", "bc"}
     # A hybrid checkpoint used by the bc planner gives its D^N-trained BC.
-    dn = BCPlanner(BCConfig(checkpoint=hyb_row.name)).plan(sc)
+    dn = BCPlanner(BCConfig(checkpoint=hyb_row.name, spacing_m=0.0)).plan(sc)
     np.testing.assert_array_equal(dn.path_robot, out.layers["paths"]["bc"])

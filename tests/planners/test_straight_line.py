@@ -48,3 +48,15 @@ def test_config_hash_tracks_parameters() -> None:
     a = config_hash("straight_line", StraightLineConfig())
     assert a == config_hash("straight_line", StraightLineConfig(spacing_m=0.05))
     assert a != config_hash("straight_line", StraightLineConfig(spacing_m=0.1))
+
+
+def test_densify_path_keeps_vertices_and_bounds_spacing() -> None:
+    from server.planners.base import densify_path
+
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.33], [3.0, 2.0]])
+    dense = densify_path(path, 0.05)
+    steps = np.linalg.norm(np.diff(dense, axis=0), axis=1)
+    assert steps.max() <= 0.05 + 1e-12 and steps.min() > 0
+    for v in path:  # every original vertex is still there
+        assert np.min(np.linalg.norm(dense - v, axis=1)) < 1e-12
+    np.testing.assert_array_equal(densify_path(path, 0.0), path)

@@ -1,0 +1,106 @@
+"""The learning commands end to end: train, checkpoints, evaluate bc/hybrid, playback, report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from sqlmodel import Session, select
+from typer.testing import CliRunner
+
+from server.cli import app
+from server.db.models import Bag, Dataset, PlaybackStep
+from tests.learn import engine_on_copy, prepared_root
+
+runner = CliRunner()
+TINY_SET = [
+    "--set",
+    "epochs=2",
+    "--set",
+    "width=8",
+    "--set",
+    "batch_size=32",
+    "--set",
+    "bev.resolution_m=0.2",
+    "--set",
+    "num_threads=1",
+]
+
+
+def run(*args: str):  # noqa: ANN201
+    return runner.invoke(app, list(args), catch_exceptions=False)
+
+
+@pytest.fixture(scope="session")
+def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return prepared_root(tmp_path_factory)
+
+
+@pytest.fixture
+def engine(home: Path, root: Path):  # noqa: ANN201
+    return engine_on_copy(home, root)
+
+
+def test_train_evaluate_playback_report(engine, tmp_path: Path) -> None:
+    names = {}
+    for kind in ("classifier", "bc", "hybrid"):
+        res = run("train", kind, "--dataset", "campus", "--ood", "lab", "--json", *TINY_SET)
+        assert res.exit_code == 0, res.output
+        rec = json.loads(res.stdout)
+        assert rec["kind"] == kind
+        names[kind] = rec["name"]
+    assert (
+        "ood"
+        in json.loads(
+            run(
+                "train", "classifier", "--dataset", "campus", "--ood", "lab", "--json", *TINY_SET
+            ).stdout
+        )["metrics"]
+    )
+    listed = json.loads(run("checkpoints", "--json").stdout)
+    assert {c["name"] for c in listed} == set(names.values())
+    for ds in ("campus", "lab"):
+        res = run(
+            "evaluate",
+            "--dataset",
+            ds,
+            "--planners",
+            "bc,hybrid",
+            "--set",
+            f"bc.checkpoint={names['bc']}",
+            "--set",
+            f"hybrid.checkpoint={names['hybrid']}",
+            "--json",
+        )
+        assert res.exit_code == 0, res.output
+        assert all(r["scored"] > 0 for r in json.loads(res.stdout)["runs"])
+    out = tmp_path / "rep"
+    res = run("report", "--dataset", "campus", "--out", str(out), "--learning", "--ood", "lab")
+    assert res.exit_code == 0, res.output
+    assert (out / "learning_cdf.png").stat().st_size > 0
+    md = (out / "learning_summary.md").read_text()
+    for p in ("move_base", "bc", "hybrid"):
+        assert f"| {p} |" in md
+    assert "out-of-distribution (lab)" in md and "SYNTHETIC" in md
+    with Session(engine) as s:
+        bag_id = s.exec(select(Bag.id).join(Dataset).where(Dataset.name == "campus")).first()
+    res = run("playback", "--bag", str(bag_id), "--set", f"checkpoint={names['hybrid']}", "--json")
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    with Session(engine) as s:
+        steps = s.exec(select(PlaybackStep).where(PlaybackStep.run_id == summary["run_id"])).all()
+    assert len(steps) == summary["n_steps"] > 0
+    assert {st.active for st in steps} <= {"move_base", "bc"}
+
+
+def test_train_explains_missing_labels(engine) -> None:
+    with Session(engine) as s:  # a dataset without move_base scores
+        s.add(Dataset(name="empty"))
+        s.commit()
+    res = run("train", "classifier", "--dataset", "empty", *TINY_SET)
+    assert res.exit_code == 2
+    res = run("train", "magic", "--dataset", "campus")
+    assert res.exit_code == 2 and "KIND must be one of" in res.stderr
+    res = run("train", "bc", "--dataset", "campus", "--set", "epochz=3")
+    assert res.exit_code == 2 and "epochz" in res.stderr
