@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
 from sqlmodel import Session, select
 from typer.testing import CliRunner
 
 from server.cli import app
 from server.db.models import Bag, Dataset, PlaybackStep
-from tests.learn import engine_on_copy, prepared_root
+from tests.learn.fixtures import engine, learn_root  # noqa: F401 (pytest fixtures)
 
 runner = CliRunner()
 TINY_SET = [
@@ -30,16 +29,6 @@ TINY_SET = [
 
 def run(*args: str):  # noqa: ANN201
     return runner.invoke(app, list(args), catch_exceptions=False)
-
-
-@pytest.fixture(scope="session")
-def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return prepared_root(tmp_path_factory)
-
-
-@pytest.fixture
-def engine(home: Path, root: Path):  # noqa: ANN201
-    return engine_on_copy(home, root)
 
 
 def test_train_evaluate_playback_report(engine, tmp_path: Path) -> None:

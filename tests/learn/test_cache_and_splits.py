@@ -14,17 +14,8 @@ from server.db.models import Scenario as ScenarioRow
 from server.learn.bev import demo_waypoints, scenario_bev, scenario_state
 from server.learn.cache import build_cache
 from server.learn.splits import SplitError, get_or_create_split, partition_bags
-from tests.learn import TINY_BEV, engine_on_copy, prepared_root
-
-
-@pytest.fixture(scope="session")
-def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return prepared_root(tmp_path_factory)
-
-
-@pytest.fixture
-def engine(home: Path, learn_root: Path):  # noqa: ANN201 - overrides conftest's empty engine
-    return engine_on_copy(home, learn_root)
+from tests.learn import TINY_BEV
+from tests.learn.fixtures import engine, learn_root  # noqa: F401 (pytest fixtures)
 
 
 def test_partition_is_by_bag_disjoint_complete_and_seeded() -> None:

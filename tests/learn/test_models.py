@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 import torch
@@ -12,17 +10,9 @@ from server.eval.hausdorff import hausdorff
 from server.learn.metrics import binary_metrics, roc_auc, waypoint_hausdorff
 from server.learn.models import BCNet, ClassifierNet, ModelSpec
 from server.learn.train import soft_hausdorff
+from tests.learn.fixtures import one_thread  # noqa: F401 (pytest fixtures)
 
 SPEC = ModelSpec(in_channels=5, state_dim=14, n_waypoints=8, width=8)
-
-
-@pytest.fixture(autouse=True)
-def one_thread() -> Iterator[None]:
-    """Tiny networks run fastest (and reproducibly) on one thread."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def inputs(b: int, seed: int = 0, n: int = 64) -> tuple[torch.Tensor, torch.Tensor]:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -22,25 +21,8 @@ from server.learn.train import (
     predict,
     train_model,
 )
-from tests.learn import TINY, engine_on_copy, prepared_root
-
-
-@pytest.fixture(scope="session")
-def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return prepared_root(tmp_path_factory)
-
-
-@pytest.fixture
-def engine(home: Path, learn_root: Path):  # noqa: ANN201 - overrides conftest's empty engine
-    return engine_on_copy(home, learn_root)
-
-
-@pytest.fixture(autouse=True)
-def one_thread() -> Iterator[None]:
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+from tests.learn import TINY
+from tests.learn.fixtures import engine, learn_root, one_thread  # noqa: F401 (pytest fixtures)
 
 
 def test_labels_come_from_the_chosen_move_base_scores(engine, home: Path) -> None:

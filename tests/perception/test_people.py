@@ -25,8 +25,9 @@ def _arc_points(
     b = u @ rel
     t = b - np.sqrt(np.maximum(b**2 - (d**2 - r**2), 0.0))  # nearer intersection
     xy = view_xy + t[:, None] * u
-    return np.vstack([np.column_stack([xy, np.full(len(xy), z), np.ones(len(xy))])
-                      for z in z_levels])
+    return np.vstack(
+        [np.column_stack([xy, np.full(len(xy), z), np.ones(len(xy))]) for z in z_levels]
+    )
 
 
 def _legs_and_torso(x: float, y: float, view_xy: np.ndarray) -> np.ndarray:
@@ -68,7 +69,10 @@ def test_standing_person_in_simulated_scans() -> None:
 @pytest.mark.parametrize("robot", ["jackal", "spot"])
 def test_walking_person_velocity_within_0_2(robot: str) -> None:
     sc = make_scenario(
-        (10.0, 0.0), people=[(6.0, -2.0, -0.3, 1.2)], robot=robot, robot_vx_mps=0.8,
+        (10.0, 0.0),
+        people=[(6.0, -2.0, -0.3, 1.2)],
+        robot=robot,
+        robot_vx_mps=0.8,
         h_res_deg=2.0,
     )
     [p] = detect_people(sc)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -27,25 +26,8 @@ from server.learn.train import train_model
 from server.planners.bc import BCConfig, BCPlanner
 from server.planners.hybrid import HybridConfig, HybridPlanner
 from server.planners.move_base import MoveBasePlanner
-from tests.learn import TINY, TINY_BEV, engine_on_copy, prepared_root
-
-
-@pytest.fixture(scope="session")
-def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return prepared_root(tmp_path_factory)
-
-
-@pytest.fixture
-def engine(home: Path, learn_root: Path):  # noqa: ANN201 - overrides conftest's empty engine
-    return engine_on_copy(home, learn_root)
-
-
-@pytest.fixture(autouse=True)
-def one_thread() -> Iterator[None]:
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+from tests.learn import TINY, TINY_BEV
+from tests.learn.fixtures import engine, learn_root, one_thread  # noqa: F401 (pytest fixtures)
 
 
 def fixed_hybrid(engine, home: Path, name: str, logit_compliant: float) -> None:

@@ -24,7 +24,9 @@ def _straight_route():
             edges = {(nodes[0], nodes[1]), (nodes[1], nodes[2])}
             if not edges & gate_edges:
                 return scene, route_from_nodes(scene, nodes)
-    pytest.skip("no doorway-free straight stretch in this scene")
+    pytest.fail(
+        "campus scene 0 has no doorway-free straight stretch (the scene generator changed?)"
+    )
 
 
 def _drive(scene, route, scripts, seconds):

@@ -43,8 +43,17 @@ def _longest_stop_s(odom: np.ndarray) -> float:
 
 @pytest.mark.parametrize(("family", "robot", "seed", "first_id", "seconds"), CASES)
 def test_robot_never_waits_for_ever(tmp_path, family, robot, seed, first_id, seconds):
-    bag = generate(tmp_path, family=family, robot=robot, bags=1, seconds=seconds, seed=seed,
-                   first_id=first_id, lidar_h_res_deg=6.0, camera=False)[0]
+    bag = generate(
+        tmp_path,
+        family=family,
+        robot=robot,
+        bags=1,
+        seconds=seconds,
+        seed=seed,
+        first_id=first_id,
+        lidar_h_res_deg=6.0,
+        camera=False,
+    )[0]
     spec = ROBOTS[robot]
     odom = odom_track(bag, spec.odom_topic)
     assert _longest_stop_s(odom) < MAX_STOP_S
