@@ -559,23 +559,9 @@ def train_model(
             metrics = _bc_metrics(net, cache, {"val": val_rows, "test": test_rows}, config)
             metrics.update(_ood_bc_metrics(engine, home, net, config))
             nets = {"bc": net}
-        elif kind == "classifier":
-            net, history, metrics, extra = _train_classifier(
-                engine,
-                home,
-                dataset,
-                cache,
-                split_row,
-                config,
-                path,
-                base_meta,
-                progress,
-                resume_state,
-            )
-            base_meta.update(extra)
-            nets = {"classifier": net}
         else:
-            nets, history, metrics, extra = _train_hybrid(
+            trainer = _train_classifier if kind == "classifier" else _train_hybrid
+            trained, history, metrics, extra = trainer(
                 engine,
                 home,
                 dataset,
@@ -588,6 +574,7 @@ def train_model(
                 resume_state,
             )
             base_meta.update(extra)
+            nets = {"classifier": trained} if kind == "classifier" else trained
     meta = {
         **base_meta,
         "metrics": metrics,
