@@ -1021,6 +1021,112 @@ def db_current() -> None:
     out.print(f"{get_settings().db_url}: revision {migrate.current()}", highlight=False)
 
 
+# ------------------------------------------------------------------------ api: serve, token
+token_app = typer.Typer(
+    help="Bearer tokens of the REST API (roles: viewer < experimenter < admin).",
+    no_args_is_help=True,
+)
+app.add_typer(token_app, name="token")
+
+
+@app.command()
+def serve(
+    host: Annotated[
+        str | None,
+        typer.Option(
+            help="Address to bind (default $SIDEWALK_API_HOST or 127.0.0.1); reads need a token off loopback."
+        ),
+    ] = None,
+    port: Annotated[
+        int | None, typer.Option(help="Port (default $SIDEWALK_API_PORT or 8000).")
+    ] = None,
+) -> None:
+    """Start the REST API (FastAPI + uvicorn); the database is migrated on start-up.
+
+    Example:  sidewalk serve --host 127.0.0.1 --port 8000   (then open /docs)
+    """
+    import uvicorn
+
+    from server.api.config import ApiSettings
+    from server.api.main import create_app
+
+    base = ApiSettings()
+    settings = base.model_copy(
+        update={k: v for k, v in {"host": host, "port": port}.items() if v is not None}
+    )
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
+
+
+@token_app.command("create")
+def token_create(
+    name: Annotated[str, typer.Option(help="Unique name of the token (who or what uses it).")],
+    role: Annotated[str, typer.Option(help="viewer | experimenter | admin")] = "viewer",
+) -> None:
+    """Create a token and print it ONCE (only its SHA-256 is stored).
+
+    Example:  sidewalk token create --name ci --role experimenter
+    """
+    from sqlmodel import Session
+
+    from server.api.security import create_token
+
+    with Session(_db()) as session:
+        try:
+            _row, token = create_token(session, name=name, role=role)
+        except ValueError as exc:
+            raise _fail(str(exc)) from exc
+    err.print(f"token '{name}' ({role}) created; it is shown only now:", highlight=False)
+    sys.stdout.write(token + "\n")
+
+
+@token_app.command("list")
+def token_list(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List tokens (names, roles, dates; never the tokens)."""
+    from sqlmodel import Session
+
+    from server.api.security import list_tokens
+
+    with Session(_db()) as session:
+        rows = [
+            {
+                "name": t.name,
+                "role": t.role,
+                "created_at": t.created_at.isoformat(),
+                "last_used_at": t.last_used_at.isoformat() if t.last_used_at else None,
+                "revoked": t.revoked,
+            }
+            for t in list_tokens(session)
+        ]
+    if as_json:
+        _print_json(rows)
+        return
+    table = Table(title="API tokens")
+    for c in ("name", "role", "created_at", "last_used_at", "revoked"):
+        table.add_column(c)
+    for r in rows:
+        table.add_row(
+            *(str(r[c]) for c in ("name", "role", "created_at", "last_used_at", "revoked"))
+        )
+    out.print(table)
+
+
+@token_app.command("revoke")
+def token_revoke(name: Annotated[str, typer.Option(help="Name of the token to revoke.")]) -> None:
+    """Revoke a token by name (it stops working at once)."""
+    from sqlmodel import Session
+
+    from server.api.security import revoke_token
+
+    with Session(_db()) as session:
+        try:
+            revoke_token(session, name)
+        except LookupError as exc:
+            raise _fail(str(exc)) from exc
+    out.print(f"token '{name}' revoked", highlight=False)
+
+
 from server.demo import demo  # noqa: E402  (registers `sidewalk demo`)
 
 app.command()(demo)

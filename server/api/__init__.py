@@ -1,3 +1,3 @@
-"""The REST API (FastAPI): one router per resource, thin handlers over the plain modules in
-``server.data``, ``server.eval`` and ``server.planners``. Arrives with the API issue; until
-then the ``sidewalk`` CLI is the interface."""
+"""The REST API (FastAPI): ``server.api.main.create_app()``; one router per resource under
+``routes/``, thin handlers over ``services`` and the plain modules in ``server.data``,
+``server.eval`` and ``server.planners``. ``sidewalk serve`` runs it."""

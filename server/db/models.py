@@ -181,3 +181,15 @@ class PlaybackStep(SQLModel, table=True):
     vote: str | None = None  # the raw (pre-hysteresis) choice
     override: bool = False  # safety override forced the geometric planner
     hausdorff: float | None = None
+
+
+class ApiToken(SQLModel, table=True):
+    """A bearer token of the REST API; only the SHA-256 of the token is stored."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    name: str = Field(index=True, unique=True)
+    role: str  # "viewer" | "experimenter" | "admin"
+    token_hash: str = Field(index=True, unique=True)  # hex SHA-256 of the token
+    created_at: datetime = Field(default_factory=_now)
+    last_used_at: datetime | None = None
+    revoked: bool = False

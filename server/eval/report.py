@@ -14,10 +14,12 @@ Parquet schema metadata.
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from server.eval.compliance import ComplianceSummary, breakdown, cdf, default_thresholds, summarise
 from server.eval.results import ScoreRow
@@ -59,6 +61,47 @@ def group_by_curve(rows: Sequence[ScoreRow]) -> dict[str, list[ScoreRow]]:
     for r in rows:
         out.setdefault(curve_label(r, rows), []).append(r)
     return out
+
+
+def score_columns(rows: Sequence[ScoreRow]) -> dict[str, list[Any]]:
+    """One list per ``SCORE_COLUMNS`` entry: the per-scenario export (report and API)."""
+    cols: dict[str, list[Any]] = {c: [] for c in SCORE_COLUMNS}
+    for r in rows:
+        for c in SCORE_COLUMNS:
+            if c == "planner":
+                cols[c].append(curve_label(r, rows))
+            elif c in ("tags", "situations"):
+                cols[c].append(list(getattr(r, c)))
+            else:
+                cols[c].append(getattr(r, c))
+    return cols
+
+
+def scores_csv_text(rows: Sequence[ScoreRow]) -> str:
+    """The export as CSV; tags and situations are ';'-separated."""
+    cols = score_columns(rows)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SCORE_COLUMNS)
+    for i in range(len(rows)):
+        w.writerow(
+            [
+                ";".join(cols[c][i]) if c in ("tags", "situations") else cols[c][i]
+                for c in SCORE_COLUMNS
+            ]
+        )
+    return buf.getvalue()
+
+
+def scores_parquet_bytes(rows: Sequence[ScoreRow], meta: dict[str, Any]) -> bytes:
+    """The export as Parquet, ``meta`` stored as the schema's ``sidewalk`` metadata."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table(score_columns(rows)).replace_schema_metadata({"sidewalk": json.dumps(meta)})
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    return buf.getvalue()
 
 
 def plot_cdf(
@@ -146,9 +189,6 @@ def write_report(
     deviation: float = 3.0,
 ) -> ReportFiles:
     """Write the figure, tables and exports of ``rows`` into ``out_dir`` (created)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     if not rows:
         msg = (
             f"dataset '{dataset}' has no scores yet: "
@@ -192,41 +232,15 @@ def write_report(
     lines += ["| " + " | ".join(r) + " |" for r in table]
     summary_md.write_text("\n".join(lines) + "\n")
 
-    cols = {c: [] for c in SCORE_COLUMNS}  # type: ignore[var-annotated]
-    for r in rows:
-        cols["scenario_id"].append(r.scenario_id)
-        cols["bag"].append(r.bag)
-        cols["t_s"].append(r.t_s)
-        cols["planner"].append(curve_label(r, rows))
-        cols["planner_config_id"].append(r.planner_config_id)
-        cols["hausdorff"].append(r.hausdorff)
-        cols["frechet"].append(r.frechet)
-        cols["ade"].append(r.ade)
-        cols["fde"].append(r.fde)
-        cols["duration_s"].append(r.duration_s)
-        cols["tags"].append(list(r.tags))
-        cols["situations"].append(list(r.situations))
-        cols["synthetic"].append(r.synthetic)
     scores_csv = out_dir / "scores.csv"
-    with scores_csv.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(SCORE_COLUMNS)
-        for i in range(len(rows)):
-            w.writerow(
-                [
-                    ";".join(cols[c][i]) if c in ("tags", "situations") else cols[c][i]
-                    for c in SCORE_COLUMNS
-                ]
-            )
-    table_pa = pa.table(cols).replace_schema_metadata(
-        {
-            "sidewalk": json.dumps(
-                {"dataset": dataset, "synthetic": synthetic, "eps_m": eps, "deviation_m": deviation}
-            )
-        }
-    )
+    scores_csv.write_text(scores_csv_text(rows))
     scores_parquet = out_dir / "scores.parquet"
-    pq.write_table(table_pa, scores_parquet)
+    scores_parquet.write_bytes(
+        scores_parquet_bytes(
+            rows,
+            {"dataset": dataset, "synthetic": synthetic, "eps_m": eps, "deviation_m": deviation},
+        )
+    )
     readme = out_dir / "README.txt"
     readme.write_text(
         f"Sidewalk report for dataset '{dataset}'.\n"

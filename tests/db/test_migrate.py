@@ -21,6 +21,7 @@ TABLES = {
     "checkpoint",
     "playbackrun",
     "playbackstep",
+    "apitoken",
 }
 
 
@@ -28,7 +29,7 @@ def test_upgrade_creates_schema_and_downgrade_removes_it(home: Path) -> None:
     migrate.upgrade()
     eng = get_engine()
     assert TABLES <= set(inspect(eng).get_table_names())
-    assert migrate.current() == "0002"
+    assert migrate.current() == "0003"
     migrate.downgrade("base")
     assert not TABLES & set(inspect(eng).get_table_names())
     assert migrate.current() is None

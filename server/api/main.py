@@ -1,0 +1,98 @@
+"""The FastAPI application: ``create_app()`` (``sidewalk serve`` runs it with uvicorn)."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import APIRouter, Depends, FastAPI
+from fastapi.routing import APIRoute
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from server import __version__
+from server.api import errors
+from server.api.config import ApiSettings
+from server.api.deps import access_guard
+from server.api.routes import bags, datasets, health, planners, results, scenarios
+
+
+def custom_generate_unique_id(route: APIRoute) -> str:
+    return f"{route.tags[0]}-{route.name}" if route.tags else route.name
+
+
+class BodySizeLimit:
+    """413 for a request body over ``max_bytes`` (by Content-Length, or as it streams)."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        too_big = f"request body over {self.max_bytes} bytes"
+        length = dict(scope["headers"]).get(b"content-length")
+        if length is not None and length.isdigit() and int(length) > self.max_bytes:
+            await errors.error_response(413, too_big)(scope, receive, send)
+            return
+        seen = 0
+
+        async def limited() -> Message:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    raise errors.ApiError(413, too_big)
+            return message
+
+        await self.app(scope, limited, send)
+
+
+@asynccontextmanager
+async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+    from server.db import migrate
+
+    migrate.upgrade()
+    yield
+
+
+def create_app(settings: ApiSettings | None = None) -> FastAPI:
+    """The Sidewalk REST API. ``settings`` defaults to the environment (``SIDEWALK_API_*``)."""
+    settings = settings or ApiSettings()
+    app = FastAPI(
+        title="Sidewalk",
+        version=__version__,
+        description=(
+            "Does a planner drive like a human? Datasets, bags, the paper's scenarios, planners "
+            "and Hausdorff compliance. Results over generated data are marked `synthetic`."
+        ),
+        lifespan=lifespan,
+        generate_unique_id_function=custom_generate_unique_id,
+    )
+    app.state.api_settings = settings
+    errors.install(app)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    if settings.cors_origins:
+        from fastapi.middleware.cors import CORSMiddleware
+
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+    app.include_router(health.router)
+    api = APIRouter(dependencies=[Depends(access_guard)], responses=errors.responses(401))
+    for module in (datasets, bags, scenarios, planners, results):
+        api.include_router(module.router)
+    app.include_router(api)
+    return app
+
+
+def __getattr__(name: str) -> Any:  # ``uvicorn server.api.main:app`` without import side effects
+    if name == "app":
+        return create_app()
+    raise AttributeError(name)

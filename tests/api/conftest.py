@@ -1,0 +1,96 @@
+"""One small generated (SYNTHETIC) bag, ingested and scored once per test module."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from tests.conftest import _reset_caches
+
+
+@dataclass
+class Env:
+    home: Path
+    engine: object
+    dataset: str
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Env]:
+    from server.data.ingest import ingest_paths
+    from server.db import migrate
+    from server.db.engine import get_engine
+    from server.eval.evaluate import PlannerSpec, evaluate
+    from server.sim.generate import generate
+
+    tmp = tmp_path_factory.mktemp("api")
+    home = tmp / "home"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SIDEWALK_HOME", str(home))
+        mp.delenv("SIDEWALK_DATABASE_URL", raising=False)
+        for var in ("HOST", "PORT", "CORS_ORIGINS", "MAX_BODY_BYTES"):
+            mp.delenv(f"SIDEWALK_API_{var}", raising=False)
+        _reset_caches()
+        migrate.upgrade()
+        engine = get_engine()
+        bags = tmp / "bags"
+        generate(
+            bags, robot="jackal", bags=1, seconds=30, seed=5, lidar_h_res_deg=4.0, camera=False
+        )
+        outcomes = ingest_paths([bags], "sim", engine=engine, home=home)
+        assert [o.status for o in outcomes] == ["ingested"]
+        evaluate(
+            "sim",
+            [PlannerSpec("straight_line"), PlannerSpec("move_base")],
+            engine=engine,
+            home=home,
+        )
+        yield Env(home, engine, "sim")
+    _reset_caches()
+
+
+def make_client(**settings: object) -> TestClient:
+    from server.api.config import ApiSettings
+    from server.api.main import create_app
+
+    return TestClient(create_app(ApiSettings(**settings)))
+
+
+@pytest.fixture(scope="module")
+def client(env: Env) -> Iterator[TestClient]:
+    with make_client() as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def tokens(env: Env) -> dict[str, str]:
+    """One live token per role, plus a revoked one."""
+    from sqlmodel import Session
+
+    from server.api.security import create_token, revoke_token
+
+    out = {}
+    with Session(env.engine) as session:
+        for role in ("viewer", "experimenter", "admin"):
+            out[role] = create_token(session, name=f"{role}-{id(env)}", role=role)[1]
+        out["revoked"] = create_token(session, name=f"revoked-{id(env)}", role="admin")[1]
+        revoke_token(session, f"revoked-{id(env)}")
+    return out
+
+
+def auth(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def assert_error(resp, status: int, code: str) -> dict:  # noqa: ANN001
+    assert resp.status_code == status, resp.text
+    body = resp.json()
+    assert set(body) == {"error"}
+    assert set(body["error"]) == {"code", "message", "detail"}
+    assert body["error"]["code"] == code
+    assert isinstance(body["error"]["message"], str) and body["error"]["message"]
+    return body["error"]

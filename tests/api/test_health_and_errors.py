@@ -1,0 +1,44 @@
+"""healthz, the one error format, body size limit, OpenAPI ids."""
+
+from __future__ import annotations
+
+from tests.api.conftest import assert_error, auth, make_client
+
+
+def test_healthz(client) -> None:
+    r = client.get("/healthz")
+    assert r.status_code == 200
+    assert r.json() == {"status": "ok", "database": "ok", "revision": "0003"}
+
+
+def test_unknown_route_is_404_in_error_format(client) -> None:
+    assert_error(client.get("/nope"), 404, "not_found")
+
+
+def test_method_not_allowed_in_error_format(client) -> None:
+    assert_error(client.delete("/healthz"), 405, "method_not_allowed")
+
+
+def test_oversized_body_is_413(env, tokens) -> None:
+    with make_client(max_body_bytes=100) as c:
+        body = {"scenario_id": 1, "parameters": {"x": "y" * 200}}
+        r = c.post("/planners/straight_line/plan", json=body, headers=auth(tokens["experimenter"]))
+        assert_error(r, 413, "payload_too_large")
+
+
+def test_openapi_operation_ids(client) -> None:
+    spec = client.get("/openapi.json").json()
+    assert spec["info"]["title"] == "Sidewalk"
+    ids = {op["operationId"] for path in spec["paths"].values() for op in path.values()}
+    assert {"scenarios-read_scenarios", "planners-create_plan", "results-read_cdf"} <= ids
+
+
+def test_cors_closed_by_default(client) -> None:
+    r = client.get("/datasets", headers={"Origin": "http://evil.example"})
+    assert "access-control-allow-origin" not in r.headers
+
+
+def test_cors_open_when_configured(env) -> None:
+    with make_client(cors_origins=["http://ok.example"]) as c:
+        r = c.get("/datasets", headers={"Origin": "http://ok.example"})
+        assert r.headers["access-control-allow-origin"] == "http://ok.example"
