@@ -1050,7 +1050,7 @@ def serve(
     from server.api.config import ApiSettings
     from server.api.main import create_app
 
-    base = ApiSettings()
+    base = ApiSettings.from_settings()
     settings = base.model_copy(
         update={k: v for k, v in {"host": host, "port": port}.items() if v is not None}
     )

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Annotated
 
-from pydantic import field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
 class Settings(BaseSettings):
@@ -20,6 +21,24 @@ class Settings(BaseSettings):
 
     home: Path = Path(".sidewalk")
     database_url: str | None = None
+    # The REST API (`sidewalk serve`); reads are open only while it binds a loopback address.
+    api_host: str = "127.0.0.1"
+    api_port: int = Field(default=8000, ge=1, le=65535)
+    api_cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)  # CORS closed
+    api_max_body_bytes: int = Field(default=1024 * 1024, ge=0)  # bytes per request body
+
+    @field_validator("api_cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, value: object) -> object:
+        # A comma-separated list or a JSON array.
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                import json
+
+                return json.loads(text)
+            return [o.strip() for o in text.split(",") if o.strip()]
+        return value
 
     @field_validator("home", mode="after")
     @classmethod

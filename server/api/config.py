@@ -1,48 +1,38 @@
-"""REST API settings (prefix ``SIDEWALK_API_``); the data settings stay in ``server.settings``."""
+"""The REST API's view of the settings: ``server.settings.Settings`` reads the environment
+(``SIDEWALK_API_HOST``, ``SIDEWALK_API_PORT``, ``SIDEWALK_API_CORS_ORIGINS``,
+``SIDEWALK_API_MAX_BODY_BYTES``); this typed model is what the app is built from, so tests can
+pass their own."""
 
 from __future__ import annotations
 
 import ipaddress
-from typing import Annotated
 
-from pydantic import AliasChoices, Field, field_validator
-from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from pydantic import BaseModel, Field
 
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 
 
-class ApiSettings(BaseSettings):
-    """Where ``sidewalk serve`` listens and what it lets in.
-
-    ``SIDEWALK_API_CORS_ORIGINS`` (or ``SIDEWALK_CORS_ORIGINS``) is a comma-separated list or a
-    JSON array; CORS is closed (no middleware) while it is empty.
-    """
-
-    model_config = SettingsConfigDict(
-        env_prefix="SIDEWALK_API_", env_ignore_empty=True, extra="ignore"
-    )
+class ApiSettings(BaseModel):
+    """Where ``sidewalk serve`` listens and what it lets in (CORS closed while
+    ``cors_origins`` is empty)."""
 
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
-    cors_origins: Annotated[list[str], NoDecode] = Field(
-        default_factory=list,
-        validation_alias=AliasChoices(
-            "cors_origins", "SIDEWALK_API_CORS_ORIGINS", "SIDEWALK_CORS_ORIGINS"
-        ),
-    )
+    cors_origins: list[str] = Field(default_factory=list)
     max_body_bytes: int = Field(default=1024 * 1024, ge=0)
 
-    @field_validator("cors_origins", mode="before")
     @classmethod
-    def _split_origins(cls, value: object) -> object:
-        if isinstance(value, str):
-            text = value.strip()
-            if text.startswith("["):
-                import json
+    def from_settings(cls) -> ApiSettings:
+        """The API settings in force (from the one settings object)."""
+        from server.settings import get_settings
 
-                return json.loads(text)
-            return [o.strip() for o in text.split(",") if o.strip()]
-        return value
+        s = get_settings()
+        return cls(
+            host=s.api_host,
+            port=s.api_port,
+            cors_origins=s.api_cors_origins,
+            max_body_bytes=s.api_max_body_bytes,
+        )
 
     @property
     def loopback_only(self) -> bool:

@@ -61,7 +61,7 @@ async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
 
 def create_app(settings: ApiSettings | None = None) -> FastAPI:
     """The Sidewalk REST API. ``settings`` defaults to the environment (``SIDEWALK_API_*``)."""
-    settings = settings or ApiSettings()
+    settings = settings or ApiSettings.from_settings()
     app = FastAPI(
         title="Sidewalk",
         version=__version__,
