@@ -14,11 +14,12 @@ from server.db.models import Scenario as ScenarioRow
 from server.settings import get_settings
 
 
-def _dataset_id(session: Session, dataset: str) -> int:
+def dataset_id(session: Session, dataset: str) -> int:
+    """The id of ``dataset``; the error lists the known datasets."""
     ds = session.exec(select(Dataset).where(Dataset.name == dataset)).first()
     if ds is None or ds.id is None:
         names = ", ".join(session.exec(select(Dataset.name)).all()) or "none"
-        msg = f"no dataset named '{dataset}' (datasets: {names})"
+        msg = f"no dataset named '{dataset}' (datasets: {names}); run `sidewalk ingest` first"
         raise LookupError(msg)
     return ds.id
 
@@ -34,7 +35,7 @@ def list_scenarios(
     """The CLI's JSON contract: one dict per scenario (see ``sidewalk scenarios --help``)."""
     home = get_settings().home
     with Session(engine) as session:
-        ds_id = _dataset_id(session, dataset)
+        ds_id = dataset_id(session, dataset)
         q = (
             select(ScenarioRow, Bag)
             .join(Bag)

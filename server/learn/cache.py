@@ -31,11 +31,11 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
 from server.data.bag_arrays import BagArrays
+from server.data.queries import dataset_id
 from server.data.scenarios import build_scenario
 from server.db.models import Bag
 from server.db.models import Scenario as ScenarioRow
 from server.learn.bev import BEVConfig, demo_waypoints, scenario_bev, scenario_state
-from server.learn.splits import dataset_id
 
 CACHE_FORMAT = 1  # bump when the files change meaning; old caches are then ignored
 

@@ -14,23 +14,14 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, select
 
-from server.db.models import Bag, Dataset, LearningSplit
+from server.data.queries import dataset_id
+from server.db.models import Bag, LearningSplit
 
 PARTS = ("train", "val", "test")
 
 
 class SplitError(ValueError):
     """A split cannot be made or does not match the request (the message says why)."""
-
-
-def dataset_id(session: Session, dataset: str) -> int:
-    """The id of ``dataset``; the error lists the known datasets."""
-    ds = session.exec(select(Dataset).where(Dataset.name == dataset)).first()
-    if ds is None or ds.id is None:
-        names = ", ".join(session.exec(select(Dataset.name)).all()) or "none"
-        msg = f"no dataset named '{dataset}' (datasets: {names}); run `sidewalk ingest` first"
-        raise LookupError(msg)
-    return ds.id
 
 
 def partition_bags(

@@ -33,6 +33,7 @@ from sqlmodel import Session, col, select
 from torch import nn
 
 import server
+from server.data.queries import dataset_id
 from server.db.models import Bag, Checkpoint, LearningSplit, PlannerConfig, Score
 from server.db.models import Scenario as ScenarioRow
 from server.learn.bev import BEVConfig
@@ -54,7 +55,7 @@ from server.learn.metrics import (
     waypoint_hausdorff,
 )
 from server.learn.models import ModelSpec, make_net, model_source_hash
-from server.learn.splits import dataset_id, get_or_create_split
+from server.learn.splits import get_or_create_split
 
 Kind = Literal["bc", "classifier", "hybrid"]
 KINDS = ("bc", "classifier", "hybrid")
