@@ -9,6 +9,21 @@ from typing import Annotated
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+# Failure reasons a reviewer may tag an annotation with (social navigation). With "other" in
+# the vocabulary, tags outside it are accepted too.
+DEFAULT_ANNOTATION_TAGS: tuple[str, ...] = (
+    "cuts_corner",
+    "too_close_to_person",
+    "ignores_queue",
+    "wrong_side",
+    "hesitates",
+    "freezes",
+    "collision_risk",
+    "detour_too_wide",
+    "perception_miss",
+    "other",
+)
+
 
 class Settings(BaseSettings):
     """Environment-driven settings (prefix ``SIDEWALK_``).
@@ -26,10 +41,14 @@ class Settings(BaseSettings):
     api_port: int = Field(default=8000, ge=1, le=65535)
     api_cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)  # CORS closed
     api_max_body_bytes: int = Field(default=1024 * 1024, ge=0)  # bytes per request body
+    # Annotation vocabulary (`SIDEWALK_ANNOTATION_TAGS`, comma-separated or a JSON array).
+    annotation_tags: Annotated[list[str], NoDecode] = Field(
+        default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS)
+    )
 
-    @field_validator("api_cors_origins", mode="before")
+    @field_validator("api_cors_origins", "annotation_tags", mode="before")
     @classmethod
-    def _split_origins(cls, value: object) -> object:
+    def _split_list(cls, value: object) -> object:
         # A comma-separated list or a JSON array.
         if isinstance(value, str):
             text = value.strip()

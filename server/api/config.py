@@ -1,13 +1,15 @@
 """The REST API's view of the settings: ``server.settings.Settings`` reads the environment
 (``SIDEWALK_API_HOST``, ``SIDEWALK_API_PORT``, ``SIDEWALK_API_CORS_ORIGINS``,
-``SIDEWALK_API_MAX_BODY_BYTES``); this typed model is what the app is built from, so tests can
-pass their own."""
+``SIDEWALK_API_MAX_BODY_BYTES``, ``SIDEWALK_ANNOTATION_TAGS``); this typed model is what the
+app is built from, so tests can pass their own."""
 
 from __future__ import annotations
 
 import ipaddress
 
 from pydantic import BaseModel, Field
+
+from server.settings import DEFAULT_ANNOTATION_TAGS
 
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 
@@ -20,6 +22,7 @@ class ApiSettings(BaseModel):
     port: int = Field(default=8000, ge=1, le=65535)
     cors_origins: list[str] = Field(default_factory=list)
     max_body_bytes: int = Field(default=1024 * 1024, ge=0)
+    annotation_tags: list[str] = Field(default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS))
 
     @classmethod
     def from_settings(cls) -> ApiSettings:
@@ -32,6 +35,7 @@ class ApiSettings(BaseModel):
             port=s.api_port,
             cors_origins=s.api_cors_origins,
             max_body_bytes=s.api_max_body_bytes,
+            annotation_tags=s.annotation_tags,
         )
 
     @property

@@ -14,7 +14,7 @@ from server import __version__
 from server.api import errors
 from server.api.config import ApiSettings
 from server.api.deps import access_guard
-from server.api.routes import bags, datasets, health, planners, results, scenarios
+from server.api.routes import annotations, bags, datasets, health, planners, results, scenarios
 
 
 def custom_generate_unique_id(route: APIRoute) -> str:
@@ -86,7 +86,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         )
     app.include_router(health.router)
     api = APIRouter(dependencies=[Depends(access_guard)], responses=errors.responses(401))
-    for module in (datasets, bags, scenarios, planners, results):
+    for module in (datasets, bags, scenarios, planners, results, annotations):
         api.include_router(module.router)
     app.include_router(api)
     return app

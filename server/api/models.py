@@ -11,7 +11,7 @@ from sqlmodel import Field, SQLModel
 class HealthPublic(SQLModel):
     status: str = Field(schema_extra={"examples": ["ok"]})
     database: str = Field(schema_extra={"examples": ["ok"]})
-    revision: str | None = Field(default=None, schema_extra={"examples": ["0003"]})
+    revision: str | None = Field(default=None, schema_extra={"examples": ["0004"]})
 
 
 # Datasets
@@ -176,3 +176,61 @@ class CompliancePublic(SQLModel):
     dataset: str
     synthetic: bool
     data: list[PlannerCompliancePublic]
+
+
+# Annotations
+class AnnotationCreate(SQLModel):
+    """Exactly one target: a scenario, or a bag with a time range (``t_start`` ≤ ``t_end``)."""
+
+    model_config = {"extra": "forbid"}  # type: ignore[assignment]
+
+    scenario_id: int | None = Field(default=None, schema_extra={"examples": [42]})
+    bag_id: int | None = Field(default=None, schema_extra={"examples": [None]})
+    t_start: float | None = Field(
+        default=None, ge=0, description="seconds since the bag's first odometry stamp"
+    )
+    t_end: float | None = Field(default=None, ge=0, description="seconds; >= t_start")
+    tags: list[str] = Field(
+        default_factory=list,
+        description="failure reasons from the configured vocabulary (GET /annotations/tags)",
+        schema_extra={"examples": [["cuts_corner", "too_close_to_person"]]},
+    )
+    note: str = Field(
+        default="", max_length=10_000, schema_extra={"examples": ["passes a pedestrian at 0.3 m"]}
+    )
+
+
+class AnnotationUpdate(SQLModel):
+    """Fields left out stay as they are."""
+
+    model_config = {"extra": "forbid"}  # type: ignore[assignment]
+
+    tags: list[str] | None = Field(default=None, schema_extra={"examples": [["hesitates"]]})
+    note: str | None = Field(
+        default=None, max_length=10_000, schema_extra={"examples": ["stops twice at the door"]}
+    )
+
+
+class AnnotationPublic(SQLModel):
+    id: int
+    scenario_id: int | None = Field(schema_extra={"examples": [42]})
+    bag_id: int | None = Field(schema_extra={"examples": [None]})
+    t_start: float | None = Field(description="seconds; set for a bag range")
+    t_end: float | None = Field(description="seconds; set for a bag range")
+    tags: list[str] = Field(schema_extra={"examples": [["cuts_corner"]]})
+    note: str = Field(schema_extra={"examples": ["clips the corner by the bike rack"]})
+    author: str = Field(
+        description="name of the token that wrote it", schema_extra={"examples": ["alice"]}
+    )
+    created_at: datetime
+    updated_at: datetime
+
+
+class AnnotationsPublic(SQLModel):
+    data: list[AnnotationPublic]
+    count: int
+
+
+class AnnotationTagsPublic(SQLModel):
+    tags: list[str] = Field(schema_extra={"examples": [["cuts_corner", "freezes", "other"]]})
+    open: bool = Field(description="true when the vocabulary has 'other': any tag is accepted")

@@ -17,8 +17,10 @@ ALEMBIC_DIR = Path(__file__).resolve().parents[2] / "alembic"
 def alembic_config(url: str | None = None) -> Config:
     """An Alembic config pointing at ``alembic/`` and the database in force."""
     if not ALEMBIC_DIR.is_dir():
-        msg = (f"Alembic scripts not found at {ALEMBIC_DIR}: "
-               "install Sidewalk from a checkout (pip install -e .)")
+        msg = (
+            f"Alembic scripts not found at {ALEMBIC_DIR}: "
+            "install Sidewalk from a checkout (pip install -e .)"
+        )
         raise RuntimeError(msg)
     cfg = Config()
     cfg.set_main_option("script_location", str(ALEMBIC_DIR))

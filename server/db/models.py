@@ -193,3 +193,20 @@ class ApiToken(SQLModel, table=True):
     created_at: datetime = Field(default_factory=_now)
     last_used_at: datetime | None = None
     revoked: bool = False
+
+
+class Annotation(SQLModel, table=True):
+    """A reviewer's label on a scenario, or on a time range of a bag (exactly one target)."""
+
+    id: int | None = Field(default=None, primary_key=True)
+    scenario_id: int | None = Field(
+        default=None, foreign_key="scenario.id", index=True, ondelete="CASCADE"
+    )
+    bag_id: int | None = Field(default=None, foreign_key="bag.id", index=True, ondelete="CASCADE")
+    t_start_s: float | None = None  # with bag_id: seconds since the bag's first odometry stamp
+    t_end_s: float | None = None  # with bag_id; t_end_s >= t_start_s
+    tags: list[str] = Field(default_factory=list, sa_column=Column(JSON, nullable=False))
+    note: str = ""
+    author: str = Field(index=True)  # the name of the token that wrote it
+    created_at: datetime = Field(default_factory=_now)
+    updated_at: datetime = Field(default_factory=_now)

@@ -22,6 +22,7 @@ TABLES = {
     "playbackrun",
     "playbackstep",
     "apitoken",
+    "annotation",
 }
 
 
@@ -29,7 +30,7 @@ def test_upgrade_creates_schema_and_downgrade_removes_it(home: Path) -> None:
     migrate.upgrade()
     eng = get_engine()
     assert TABLES <= set(inspect(eng).get_table_names())
-    assert migrate.current() == "0003"
+    assert migrate.current() == "0004"
     migrate.downgrade("base")
     assert not TABLES & set(inspect(eng).get_table_names())
     assert migrate.current() is None
