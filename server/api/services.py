@@ -62,10 +62,14 @@ def get_dataset(session: Session, dataset_id: int) -> dict[str, Any]:
 
 
 def dataset_by_name(session: Session, name: str) -> Dataset:
-    ds = session.exec(select(Dataset).where(Dataset.name == name)).first()
-    if ds is None:
-        names = ", ".join(session.exec(select(Dataset.name)).all()) or "none"
-        raise not_found(f"no dataset named '{name}' (datasets: {names})")
+    """The dataset called ``name``, or a 404 that lists the known ones."""
+    from server.data.queries import dataset_id
+
+    try:
+        ds = session.get(Dataset, dataset_id(session, name))
+    except LookupError as exc:
+        raise not_found(str(exc)) from exc
+    assert ds is not None
     return ds
 
 

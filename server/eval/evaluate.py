@@ -21,8 +21,9 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, col, select
 
 from server.data.bag_arrays import BagArrays
+from server.data.queries import dataset_id
 from server.data.scenarios import build_scenario
-from server.db.models import Bag, Dataset, PlannerConfig, Scenario, Score
+from server.db.models import Bag, PlannerConfig, Scenario, Score
 from server.eval.hausdorff import hausdorff
 from server.eval.trajectory_metrics import ade_fde, frechet_resampled
 from server.planners.base import config_dict, config_hash
@@ -136,12 +137,10 @@ def evaluate(
     """Score every scenario of ``dataset`` with each planner; returns one outcome per planner."""
     outcomes = []
     with Session(engine) as session:
-        ds = session.exec(select(Dataset).where(Dataset.name == dataset)).first()
-        if ds is None:
-            names = ", ".join(session.exec(select(Dataset.name)).all()) or "none"
-            msg = f"no dataset named '{dataset}' (datasets: {names}); run `sidewalk ingest` first"
-            raise EvaluateError(msg)
-        dataset_id = ds.id
+        try:
+            ds_id = dataset_id(session, dataset)
+        except LookupError as exc:
+            raise EvaluateError(str(exc)) from exc
     for spec in planners:
         planner = make_planner(spec.name, dict(spec.overrides), spec.config_file)
         t_start = time.perf_counter()
@@ -159,11 +158,11 @@ def evaluate(
                     Bag.history_s,
                 )
                 .join(Bag)
-                .where(Bag.dataset_id == dataset_id, col(Scenario.id).not_in(done_ids))
+                .where(Bag.dataset_id == ds_id, col(Scenario.id).not_in(done_ids))
                 .order_by(Scenario.bag_id, Scenario.k)
             ).all()
             n_total = session.exec(
-                select(Scenario.id).join(Bag).where(Bag.dataset_id == dataset_id)
+                select(Scenario.id).join(Bag).where(Bag.dataset_id == ds_id)
             ).all()
         works: list[_Work] = []
         by_bag: dict[tuple[str, float], list[tuple[int, int, int]]] = {}

@@ -10,7 +10,8 @@ from pathlib import Path
 from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
 
-from server.db.models import Dataset, LearningSplit
+from server.data.queries import dataset_id
+from server.db.models import LearningSplit
 from server.eval.compliance import cdf, default_thresholds, summarise
 from server.eval.results import ScoreRow, load_scores
 
@@ -48,13 +49,13 @@ def write_learning_report(
 ) -> LearningReport:
     """Write ``learning_cdf.png/svg`` and ``learning_summary.md/csv`` into ``out_dir``."""
     with Session(engine) as session:
-        ds = session.exec(select(Dataset).where(Dataset.name == dataset)).first()
-        if ds is None:
-            msg = f"no dataset named '{dataset}'"
-            raise ValueError(msg)
+        try:
+            ds_id = dataset_id(session, dataset)
+        except LookupError as exc:
+            raise ValueError(str(exc)) from exc
         sp = session.exec(
             select(LearningSplit).where(
-                LearningSplit.dataset_id == ds.id, LearningSplit.name == split
+                LearningSplit.dataset_id == ds_id, LearningSplit.name == split
             )
         ).first()
     if sp is None:
