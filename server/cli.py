@@ -466,6 +466,23 @@ def print_comparison(tables: list[Any], dataset: str) -> None:
     out.print(table)
 
 
+def evaluate_with_progress(
+    dataset: str, specs: list[Any], *, engine: Any, home: Path, jobs: int
+) -> list[Any]:
+    """``server.eval.evaluate.evaluate`` with one progress bar per planner."""
+    from server.eval.evaluate import evaluate
+
+    with _progress() as prog:
+        tasks: dict[str, Any] = {}
+
+        def on_progress(name: str, done: int, total: int) -> None:
+            if name not in tasks:
+                tasks[name] = prog.add_task(f"evaluate {name} on {dataset}", total=max(total, 1))
+            prog.update(tasks[name], completed=done if total else 1)
+
+        return evaluate(dataset, specs, engine=engine, home=home, jobs=jobs, progress=on_progress)
+
+
 def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:
     """PlannerSpecs from `--planners a,b`, `--set [planner.]key=value` and `--config FILE`.
 
@@ -534,7 +551,6 @@ def evaluate(
     Hausdorff ≤ 1 m (compliant, the paper's ε) and > 3 m (significant deviation).
     """
     from server.eval.evaluate import EvaluateError
-    from server.eval.evaluate import evaluate as run_evaluate
     from server.eval.results import load_scores, summary_table
     from server.planners.registry import PlannerError
     from server.settings import get_settings
@@ -545,25 +561,12 @@ def evaluate(
         raise _fail(str(exc)) from exc
     engine = _db()
     t0 = time.perf_counter()
-    with _progress() as prog:
-        tasks: dict[str, Any] = {}
-
-        def on_progress(name: str, done: int, total: int) -> None:
-            if name not in tasks:
-                tasks[name] = prog.add_task(f"evaluate {name}", total=max(total, 1))
-            prog.update(tasks[name], completed=done if total else 1)
-
-        try:
-            outcomes = run_evaluate(
-                dataset,
-                specs,
-                engine=engine,
-                home=get_settings().home,
-                jobs=jobs,
-                progress=on_progress,
-            )
-        except (EvaluateError, PlannerError) as exc:
-            raise _fail(str(exc)) from exc
+    try:
+        outcomes = evaluate_with_progress(
+            dataset, specs, engine=engine, home=get_settings().home, jobs=jobs
+        )
+    except (EvaluateError, PlannerError) as exc:
+        raise _fail(str(exc)) from exc
     rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
     tables = [summary_table(rows, o.planner_config_id) for o in outcomes]
     if as_json:

@@ -24,21 +24,6 @@ DEMO_PLAN = (
 DEMO_PLANNERS = "straight_line,move_base,move_base_social,human_aware,cohan"
 
 
-def _evaluate(cli, dataset: str, specs: list, *, engine, home: Path, jobs: int) -> list:  # noqa: ANN001
-    """Evaluate with progress bars; returns the outcomes."""
-    from server.eval.evaluate import evaluate
-
-    with cli._progress() as prog:
-        tasks: dict[str, int] = {}
-
-        def on_progress(name: str, done: int, total: int) -> None:
-            if name not in tasks:
-                tasks[name] = prog.add_task(f"evaluate {name} on {dataset}", total=max(total, 1))
-            prog.update(tasks[name], completed=done if total else 1)
-
-        return evaluate(dataset, specs, engine=engine, home=home, jobs=jobs, progress=on_progress)
-
-
 def demo(
     seconds: Annotated[float, typer.Option(help="Duration of each generated bag (s).")] = 150.0,
     jobs: Annotated[int, typer.Option(min=1, help="Worker processes for evaluation.")] = 2,
@@ -109,7 +94,7 @@ def demo(
                     )
                 prog.advance(task)
         specs = [PlannerSpec(p.strip()) for p in planners.split(",") if p.strip()]
-        outcomes = _evaluate(cli, dataset, specs, engine=engine, home=home, jobs=jobs)
+        outcomes = cli.evaluate_with_progress(dataset, specs, engine=engine, home=home, jobs=jobs)
         rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
         tables = [summary_table(rows, o.planner_config_id) for o in outcomes]
         cli.print_summary(tables, dataset, labels=False)
@@ -166,7 +151,7 @@ def _learning_stage(cli, *, engine, home: Path, jobs: int) -> None:  # noqa: ANN
         PlannerSpec("hybrid", (("checkpoint", names["hybrid"]),)),
     ]
     for dataset in ("demo-campus", "demo-lab"):
-        outcomes = _evaluate(cli, dataset, specs, engine=engine, home=home, jobs=jobs)
+        outcomes = cli.evaluate_with_progress(dataset, specs, engine=engine, home=home, jobs=jobs)
         rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
         cli.print_comparison([summary_table(rows, o.planner_config_id) for o in outcomes], dataset)
     report = write_learning_report(engine, "demo-campus", "demo-lab", home / "report" / "learning")
