@@ -46,7 +46,17 @@ class Settings(BaseSettings):
         default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS)
     )
 
-    @field_validator("api_cors_origins", "annotation_tags", mode="before")
+    # Where `POST /datasets/import` may read bags from (comma-separated or a JSON array of
+    # folders); unset: SIDEWALK_HOME/data and SIDEWALK_HOME/demo. Nothing outside them, ever.
+    data_roots: Annotated[list[Path], NoDecode] = Field(default_factory=list)
+    # Batch jobs of the API (`POST /jobs`).
+    jobs_max_concurrent: int = Field(default=1, ge=1)  # jobs running at once; the rest queue
+    jobs_max_queued: int = Field(default=100, ge=1)  # more waiting jobs than this: 429
+    jobs_workers: int = Field(default=0, ge=0)  # processes per job; 0: one per CPU core
+    jobs_scheduler: str | None = None  # a Dask scheduler (tcp://host:8786) instead of a pool
+    jobs_stale_s: float = Field(default=15.0, gt=0)  # heartbeat older than this: job orphaned
+
+    @field_validator("api_cors_origins", "annotation_tags", "data_roots", mode="before")
     @classmethod
     def _split_list(cls, value: object) -> object:
         # A comma-separated list or a JSON array.
@@ -81,6 +91,19 @@ class Settings(BaseSettings):
     def arrays_dir(self) -> Path:
         """Where per-bag arrays live (one folder per ingested bag)."""
         return self.home / "arrays"
+
+    @property
+    def import_roots(self) -> list[Path]:
+        """The data roots in force, resolved (symlinks followed)."""
+        roots = self.data_roots or [self.home / "data", self.home / "demo"]
+        return [Path(r).expanduser().resolve() for r in roots]
+
+    @property
+    def job_workers(self) -> int:
+        """Processes per job (``SIDEWALK_JOBS_WORKERS``, 0 meaning one per core)."""
+        import os
+
+        return self.jobs_workers or os.cpu_count() or 1
 
     @property
     def demo_dir(self) -> Path:

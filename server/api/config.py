@@ -1,11 +1,13 @@
 """The REST API's view of the settings: ``server.settings.Settings`` reads the environment
 (``SIDEWALK_API_HOST``, ``SIDEWALK_API_PORT``, ``SIDEWALK_API_CORS_ORIGINS``,
-``SIDEWALK_API_MAX_BODY_BYTES``, ``SIDEWALK_ANNOTATION_TAGS``); this typed model is what the
-app is built from, so tests can pass their own."""
+``SIDEWALK_API_MAX_BODY_BYTES``, ``SIDEWALK_ANNOTATION_TAGS``, ``SIDEWALK_DATA_ROOTS``,
+``SIDEWALK_JOBS_*``); this typed model is what the app is built from, so tests can pass their
+own."""
 
 from __future__ import annotations
 
 import ipaddress
+from pathlib import Path
 
 from pydantic import BaseModel, Field
 
@@ -23,6 +25,13 @@ class ApiSettings(BaseModel):
     cors_origins: list[str] = Field(default_factory=list)
     max_body_bytes: int = Field(default=1024 * 1024, ge=0)
     annotation_tags: list[str] = Field(default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS))
+    data_roots: list[Path] = Field(default_factory=list)  # resolved import roots
+    run_jobs: bool = True  # start the job runner with the app
+    jobs_max_concurrent: int = Field(default=1, ge=1)
+    jobs_max_queued: int = Field(default=100, ge=1)
+    jobs_workers: int = Field(default=1, ge=1)
+    jobs_scheduler: str | None = None
+    jobs_stale_s: float = Field(default=15.0, gt=0)
 
     @classmethod
     def from_settings(cls) -> ApiSettings:
@@ -36,6 +45,12 @@ class ApiSettings(BaseModel):
             cors_origins=s.api_cors_origins,
             max_body_bytes=s.api_max_body_bytes,
             annotation_tags=s.annotation_tags,
+            data_roots=s.import_roots,
+            jobs_max_concurrent=s.jobs_max_concurrent,
+            jobs_max_queued=s.jobs_max_queued,
+            jobs_workers=s.job_workers,
+            jobs_scheduler=s.jobs_scheduler,
+            jobs_stale_s=s.jobs_stale_s,
         )
 
     @property

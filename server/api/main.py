@@ -14,7 +14,18 @@ from server import __version__
 from server.api import errors
 from server.api.config import ApiSettings
 from server.api.deps import access_guard
-from server.api.routes import annotations, bags, datasets, health, planners, results, scenarios
+from server.api.routes import (
+    annotations,
+    bags,
+    datasets,
+    health,
+    imports,
+    jobs,
+    planners,
+    results,
+    scenarios,
+    tokens,
+)
 
 
 def custom_generate_unique_id(route: APIRoute) -> str:
@@ -52,11 +63,36 @@ class BodySizeLimit:
 
 
 @asynccontextmanager
-async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """Migrate the database, then run the job runner (it resumes orphaned jobs) until exit."""
     from server.db import migrate
 
     migrate.upgrade()
-    yield
+    settings: ApiSettings = app.state.api_settings
+    runner = None
+    if settings.run_jobs:
+        from server.db.engine import get_engine
+        from server.jobs.runner import JobRunner, RunnerConfig
+        from server.settings import get_settings
+
+        runner = JobRunner(
+            get_engine(),
+            get_settings().home,
+            RunnerConfig(
+                max_concurrent=settings.jobs_max_concurrent,
+                workers=settings.jobs_workers,
+                scheduler=settings.jobs_scheduler,
+                stale_s=settings.jobs_stale_s,
+                heartbeat_s=min(2.0, settings.jobs_stale_s / 3),
+            ),
+        )
+        runner.start()
+    app.state.runner = runner
+    try:
+        yield
+    finally:
+        if runner is not None:
+            runner.stop()
 
 
 def create_app(settings: ApiSettings | None = None) -> FastAPI:
@@ -86,7 +122,18 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         )
     app.include_router(health.router)
     api = APIRouter(dependencies=[Depends(access_guard)], responses=errors.responses(401))
-    for module in (datasets, bags, scenarios, planners, results, annotations):
+    # imports before datasets: /datasets/roots and /datasets/import are not /datasets/{id}.
+    for module in (
+        imports,
+        datasets,
+        bags,
+        scenarios,
+        planners,
+        results,
+        annotations,
+        jobs,
+        tokens,
+    ):
         api.include_router(module.router)
     app.include_router(api)
     return app

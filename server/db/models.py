@@ -210,3 +210,35 @@ class Annotation(SQLModel, table=True):
     author: str = Field(index=True)  # the name of the token that wrote it
     created_at: datetime = Field(default_factory=_now)
     updated_at: datetime = Field(default_factory=_now)
+
+
+JOB_STATES = ("queued", "running", "cancelling", "cancelled", "done", "failed")
+JOB_FINAL_STATES = frozenset({"cancelled", "done", "failed"})
+
+
+class Job(SQLModel, table=True):
+    """A batch job (evaluate a dataset × planners, or ingest bags from a data root).
+
+    Written as it runs: ``n_done`` after every stored chunk, ``heartbeat_at`` every few seconds
+    by the process running it (``runner``). A job whose heartbeat has gone stale (its server
+    was killed) is taken over by the next server that starts; its results are keyed by
+    (scenario, planner config), so resuming never loses or duplicates one.
+    """
+
+    id: int | None = Field(default=None, primary_key=True)
+    kind: str = Field(index=True)  # "evaluate" | "ingest"
+    status: str = Field(default="queued", index=True)  # one of JOB_STATES
+    params: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
+    n_total: int = 0  # work units: scenarios × planner configs, or bags
+    n_done: int = 0
+    n_done_at_start: int = 0  # n_done when the current attempt started (for the rate)
+    attempts: int = 0  # how many times a runner has started it
+    cancel_requested: bool = False
+    error: str | None = None
+    result: dict[str, Any] | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    created_by: str | None = None  # token name
+    runner: str | None = None  # "<host>:<pid>:<random>" of the process running it
+    heartbeat_at: datetime | None = None
+    created_at: datetime = Field(default_factory=_now)
+    started_at: datetime | None = None  # of the current attempt
+    finished_at: datetime | None = None

@@ -1,35 +1,37 @@
 """Batch evaluation: run planners over a dataset's scenarios and store one score each.
 
 Resumable: scenarios that already have a score for the planner config are skipped, and
-scores are committed per chunk as they are produced. Work is split into chunks of one bag's
-scenarios so a worker opens each bag's arrays once.
+scores are committed per chunk as they are produced, with an insert that ignores a row already
+there (the (scenario, planner config) unique constraint), so a rerun, a resumed job or two
+runs racing never duplicate a result. Work is split into chunks of one bag's scenarios so a
+worker opens each bag's arrays once; where it runs is an executor (server.eval.executors).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, col, select
+from sqlalchemy.exc import IntegrityError
+from sqlmodel import Session, col, func, select
 
 from server.data.bag_arrays import BagArrays
 from server.data.queries import dataset_id
 from server.data.scenarios import build_scenario
 from server.db.models import Bag, PlannerConfig, Scenario, Score
+from server.eval.executors import Executor, make_executor
 from server.eval.hausdorff import hausdorff
 from server.eval.trajectory_metrics import ade_fde, frechet_resampled
 from server.planners.base import config_dict, config_hash
 from server.planners.registry import make_planner
 
 CHUNK = 256  # scenarios per work item: small enough to resume finely, large enough to amortise
+JOB_CHUNK = 16  # for API jobs: a cancel waits for at most two of these per worker
 
 
 class EvaluateError(ValueError):
@@ -54,6 +56,7 @@ class EvalOutcome:
     n_scored: int
     n_already: int
     elapsed_s: float
+    stopped: bool = False  # should_stop() ended it before every scenario was scored
 
 
 @dataclass(frozen=True)
@@ -81,16 +84,6 @@ def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float | None]:
     }
 
 
-def _one_thread_per_worker() -> None:
-    """Workers already fill the cores: nested BLAS/OpenMP/torch threads only contend (and
-    OpenMP spin-waits), which made a 2 ms network forward take ~40 ms."""
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    os.environ["MKL_NUM_THREADS"] = "1"
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
-
-
 def _run_work(work: _Work) -> list[dict[str, Any]]:
     planner = make_planner(work.planner, work.config)
     arrays = BagArrays(Path(work.arrays_dir))
@@ -110,19 +103,62 @@ def _run_work(work: _Work) -> list[dict[str, Any]]:
 
 
 def planner_config_row(session: Session, planner_name: str, config: Any) -> PlannerConfig:
-    """The stored row for a planner config (created on first use)."""
+    """The stored row for a planner config (created on first use, race-safe)."""
     h = config_hash(planner_name, config)
-    row = session.exec(
-        select(PlannerConfig).where(
-            PlannerConfig.planner == planner_name, PlannerConfig.config_hash == h
-        )
-    ).first()
+    query = select(PlannerConfig).where(
+        PlannerConfig.planner == planner_name, PlannerConfig.config_hash == h
+    )
+    row = session.exec(query).first()
     if row is None:
-        row = PlannerConfig(planner=planner_name, config_hash=h, config=config_dict(config))
-        session.add(row)
-        session.commit()
-        session.refresh(row)
+        try:
+            row = PlannerConfig(planner=planner_name, config_hash=h, config=config_dict(config))
+            session.add(row)
+            session.commit()
+            session.refresh(row)
+        except IntegrityError:  # another process created it between our select and insert
+            session.rollback()
+            row = session.exec(query).one()
     return row
+
+
+def store_scores(engine: Engine, planner_config_id: int, scores: Sequence[dict[str, Any]]) -> int:
+    """Insert scores, ignoring any (scenario, config) already stored; returns how many were new."""
+    if not scores:
+        return 0
+    rows = [
+        Score(planner_config_id=planner_config_id, **r).model_dump(exclude={"id"}) for r in scores
+    ]
+    if engine.dialect.name == "postgresql":
+        from sqlalchemy.dialects.postgresql import insert
+    else:
+        from sqlalchemy.dialects.sqlite import insert
+    stmt = insert(Score).on_conflict_do_nothing(index_elements=["scenario_id", "planner_config_id"])
+    with engine.begin() as conn:
+        return int(conn.execute(stmt, rows).rowcount or 0)
+
+
+def count_scores(session: Session, dataset_id_: int, planner_config_id: int) -> int:
+    """How many of the dataset's scenarios already have a score for the config."""
+    return int(
+        session.exec(
+            select(func.count(col(Score.id)))
+            .join(Scenario, col(Scenario.id) == col(Score.scenario_id))
+            .join(Bag, col(Bag.id) == col(Scenario.bag_id))
+            .where(Bag.dataset_id == dataset_id_, Score.planner_config_id == planner_config_id)
+        ).one()
+    )
+
+
+def count_scenarios(session: Session, dataset_id_: int) -> int:
+    return int(
+        session.exec(
+            select(func.count(col(Scenario.id))).join(Bag).where(Bag.dataset_id == dataset_id_)
+        ).one()
+    )
+
+
+def _never() -> bool:
+    return False
 
 
 def evaluate(
@@ -132,9 +168,21 @@ def evaluate(
     engine: Engine,
     home: Path,
     jobs: int = 1,
+    executor: Executor | None = None,
+    chunk: int = CHUNK,
     progress: Callable[[str, int, int], None] | None = None,
+    on_stored: Callable[[int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> list[EvalOutcome]:
-    """Score every scenario of ``dataset`` with each planner; returns one outcome per planner."""
+    """Score every scenario of ``dataset`` with each planner; returns one outcome per planner.
+
+    ``executor`` defaults to a local pool of ``jobs`` processes. ``progress(name, done,
+    total)`` follows each planner; ``on_stored(n)`` gets the number of new scores after each
+    stored chunk; ``should_stop()`` is polled between chunks (a cancel), after which the
+    outcome says ``stopped`` and what was stored stays stored.
+    """
+    executor = executor or make_executor(workers=jobs)
+    stop = should_stop or _never
     outcomes = []
     with Session(engine) as session:
         try:
@@ -142,6 +190,8 @@ def evaluate(
         except LookupError as exc:
             raise EvaluateError(str(exc)) from exc
     for spec in planners:
+        if stop():
+            break
         planner = make_planner(spec.name, dict(spec.overrides), spec.config_file)
         t_start = time.perf_counter()
         with Session(engine) as session:
@@ -161,48 +211,36 @@ def evaluate(
                 .where(Bag.dataset_id == ds_id, col(Scenario.id).not_in(done_ids))
                 .order_by(Scenario.bag_id, Scenario.k)
             ).all()
-            n_total = session.exec(
-                select(Scenario.id).join(Bag).where(Bag.dataset_id == ds_id)
-            ).all()
+            n_all = count_scenarios(session, ds_id)
         works: list[_Work] = []
         by_bag: dict[tuple[str, float], list[tuple[int, int, int]]] = {}
         for sid, i, j, adir, hist in rows:
             by_bag.setdefault((adir, hist), []).append((sid, i, j))
         cfg = config_dict(planner.config)
         for (adir, hist), items in by_bag.items():
-            for k in range(0, len(items), CHUNK):
+            for k in range(0, len(items), chunk):
                 works.append(
-                    _Work(str(home / adir), hist, tuple(items[k : k + CHUNK]), spec.name, cfg)
+                    _Work(str(home / adir), hist, tuple(items[k : k + chunk]), spec.name, cfg)
                 )
         n_done = 0
         total = len(rows)
         if progress is not None:
             progress(spec.name, 0, total)
-
-        def store(scores: list[dict[str, Any]], pc_id: int = pc_id) -> None:
-            with Session(engine) as s:
-                s.add_all(Score(planner_config_id=pc_id, **r) for r in scores)
-                s.commit()
-
-        if jobs <= 1 or len(works) <= 1:
-            for w in works:
-                res = _run_work(w)
-                store(res)
-                n_done += len(res)
-                if progress is not None:
-                    progress(spec.name, n_done, total)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs, initializer=_one_thread_per_worker) as pool:
-                futures = [pool.submit(_run_work, w) for w in works]
-                for fut in as_completed(futures):
-                    res = fut.result()
-                    store(res)
-                    n_done += len(res)
-                    if progress is not None:
-                        progress(spec.name, n_done, total)
+        for res in executor.map_unordered(_run_work, works, stop):
+            n_new = store_scores(engine, pc_id, res)
+            n_done += len(res)
+            if on_stored is not None:
+                on_stored(n_new)
+            if progress is not None:
+                progress(spec.name, n_done, total)
         outcomes.append(
             EvalOutcome(
-                spec.name, pc_id, n_done, len(n_total) - total, time.perf_counter() - t_start
+                spec.name,
+                pc_id,
+                n_done,
+                n_all - total,
+                time.perf_counter() - t_start,
+                stopped=n_done < total,
             )
         )
     return outcomes

@@ -8,7 +8,7 @@ from tests.api.conftest import assert_error, auth, make_client
 def test_healthz(client) -> None:
     r = client.get("/healthz")
     assert r.status_code == 200
-    assert r.json() == {"status": "ok", "database": "ok", "revision": "0004"}
+    assert r.json() == {"status": "ok", "database": "ok", "revision": "0005"}
 
 
 def test_unknown_route_is_404_in_error_format(client) -> None:

@@ -1,0 +1,185 @@
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import AsyncIterator
+from typing import Annotated, Any
+
+import anyio
+from fastapi import APIRouter, Query, Request, Response
+from fastapi.encoders import jsonable_encoder
+from fastapi.sse import EventSourceResponse
+from sqlmodel import Session
+
+from server.api import services
+from server.api.admin_models import EvaluateJobCreate, JobPublic, JobsPublic
+from server.api.deps import AdminDep, ApiSettingsDep, EngineDep, SessionDep
+from server.api.errors import ApiError, not_found, responses
+from server.api.models import CompliancePublic
+from server.db.models import JOB_FINAL_STATES, JOB_STATES
+from server.jobs import store
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+_WRITE = responses(401, 403, 404, 409, 413, 422, 429)
+
+
+def _view(session: Session, job_id: int) -> dict[str, Any]:
+    try:
+        job = store.get_job(session, job_id)
+    except LookupError as exc:
+        raise not_found(str(exc)) from exc
+    return store.job_view(job, synthetic=store.job_synthetic(session, job))
+
+
+@router.post("", response_model=JobPublic, status_code=202, responses=_WRITE)
+def create_job(
+    session: SessionDep, settings: ApiSettingsDep, token: AdminDep, body: EvaluateJobCreate
+) -> Any:
+    """Queue a batch evaluation (dataset × planner configurations); needs an ``admin`` token.
+
+    Answers 202 with the job at once; follow it with ``GET /jobs/{id}`` or the event stream
+    ``GET /jobs/{id}/events``. Scenarios already scored with a configuration are not run
+    again, so re-posting a finished job costs nothing.
+    """
+    from server.planners.registry import available_planners
+
+    known = available_planners()
+    for k, p in enumerate(body.planners):
+        if p.name not in known:
+            raise ApiError(
+                422,
+                f"planners.{k}.name: unknown planner '{p.name}' (available: {', '.join(known)})",
+                detail=[{"loc": ["body", "planners", k, "name"], "msg": "unknown planner"}],
+            )
+    configs = [services.build_planner(p.name, p.params).config for p in body.planners]
+    try:
+        job = store.create_evaluate_job(
+            session,
+            body.dataset,
+            [store.PlannerRequest(p.name, p.params) for p in body.planners],
+            configs,
+            created_by=token.name,
+            max_queued=settings.jobs_max_queued,
+        )
+    except store.JobError as exc:
+        raise ApiError(422, str(exc)) from exc
+    except store.QueueFullError as exc:
+        raise ApiError(429, str(exc), headers={"Retry-After": "30"}) from exc
+    assert job.id is not None
+    return _view(session, job.id)
+
+
+@router.get("", response_model=JobsPublic, responses=responses(422))
+def read_jobs(
+    session: SessionDep,
+    *,
+    status: Annotated[
+        str | None, Query(description=" | ".join(JOB_STATES), examples=["running"])
+    ] = None,
+    kind: Annotated[str | None, Query(description="evaluate | ingest")] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> Any:
+    """Jobs, newest first; ``count`` is the total before paging."""
+    if status is not None and status not in JOB_STATES:
+        raise ApiError(422, f"unknown status '{status}' (one of {', '.join(JOB_STATES)})")
+    rows, count = store.list_jobs(session, status=status, kind=kind, limit=limit, offset=offset)
+    data = [store.job_view(j, synthetic=store.job_synthetic(session, j)) for j in rows]
+    return {"data": data, "count": count}
+
+
+@router.get("/{id}", response_model=JobPublic, responses=responses(404, 422))
+def read_job(session: SessionDep, id: int) -> Any:
+    """One job with its progress: done, total, rate (per second) and ETA (seconds)."""
+    return _view(session, id)
+
+
+@router.post("/{id}/cancel", response_model=JobPublic, status_code=202, responses=_WRITE)
+def cancel_job(session: SessionDep, request: Request, _token: AdminDep, id: int) -> Any:
+    """Cancel a job; needs an ``admin`` token. A queued job is cancelled at once, a running one
+    within seconds (scores already stored stay stored). 409 when it has already ended."""
+    try:
+        store.request_cancel(session, id)
+    except LookupError as exc:
+        raise not_found(str(exc)) from exc
+    except store.JobStateError as exc:
+        raise ApiError(409, str(exc)) from exc
+    runner = getattr(request.app.state, "runner", None)
+    if runner is not None:
+        runner.cancel(id)
+    return _view(session, id)
+
+
+@router.get("/{id}/results", response_model=CompliancePublic, responses=responses(404, 422))
+def read_job_results(session: SessionDep, engine: EngineDep, id: int) -> Any:
+    """The compliance table of an evaluate job's planner configurations over what is scored
+    so far (complete once the job is ``done``); CSV/Parquet exports are under ``/results``."""
+    from server.eval.results import load_scores
+
+    try:
+        job = store.get_job(session, id)
+    except LookupError as exc:
+        raise not_found(str(exc)) from exc
+    if job.kind != "evaluate":
+        raise ApiError(422, f"job {id} is an {job.kind} job; it has no scores")
+    pc_ids = [int(c["planner_config_id"]) for c in (job.result or {}).get("planner_configs", [])]
+    dataset = job.params["dataset"]
+    rows = load_scores(engine, dataset, pc_ids)
+    if not rows:
+        raise not_found(f"job {id} has no scores yet (status {job.status})")
+    return services.compliance(rows, dataset)
+
+
+@router.get(
+    "/{id}/events",
+    # Not response_class=EventSourceResponse: FastAPI then wants a generator endpoint, which
+    # could no longer answer 404 with the error format before the stream starts.
+    response_class=Response,
+    responses={
+        200: {
+            "description": "`text/event-stream`: a `progress` event (a job, as JSON) whenever it "
+            "changes, then one `end` event when it has ended",
+            "content": {
+                "text/event-stream": {"example": 'event: progress\nid: 1\ndata: {"id": 7}\n\n'}
+            },
+        },
+        **responses(404, 422),
+    },
+)
+async def read_job_events(
+    engine: EngineDep,
+    id: int,
+    interval_s: Annotated[float, Query(ge=0.1, le=60, description="polling period")] = 1.0,
+    timeout_s: Annotated[
+        float, Query(gt=0, le=86400, description="close the stream after this long")
+    ] = 3600.0,
+) -> EventSourceResponse:
+    """Server-Sent Events of a job's progress, for browsers' ``EventSource``."""
+
+    def fetch() -> dict[str, Any]:
+        with Session(engine) as session:
+            return jsonable_encoder(_view(session, id))
+
+    first = await anyio.to_thread.run_sync(fetch)  # 404 before the stream starts
+
+    async def stream() -> AsyncIterator[str]:
+        view, last, n = first, None, 0
+        deadline = anyio.current_time() + timeout_s
+        while True:
+            # ``heartbeat_at`` changes every beat; only real progress makes an event.
+            key = {
+                k: v for k, v in view.items() if k not in ("heartbeat_at", "rate_per_s", "eta_s")
+            }
+            if key != last:
+                n += 1
+                last = key
+                yield f"event: progress\nid: {n}\ndata: {json.dumps(view)}\n\n"
+            if view["status"] in JOB_FINAL_STATES:
+                yield f"event: end\nid: {n + 1}\ndata: {json.dumps(view)}\n\n"
+                return
+            if anyio.current_time() > deadline:
+                return
+            await asyncio.sleep(interval_s)
+            view = await anyio.to_thread.run_sync(fetch)
+
+    return EventSourceResponse(stream(), headers={"Cache-Control": "no-cache"})

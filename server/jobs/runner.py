@@ -1,0 +1,277 @@
+"""The job runner: a thread in the API server that claims jobs and runs them.
+
+At most ``max_concurrent`` jobs run at once (each in its own thread, its planners in the
+executor's processes); the others wait as ``queued``. Every few seconds the runner beats the
+heartbeat of its jobs and picks up cancel requests written by any process. On a graceful
+stop it hands its jobs back (``queued``); after a kill their heartbeat goes stale and the next
+runner resumes them: scenarios already scored are skipped and a score is never stored twice.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import update
+from sqlalchemy.engine import Engine
+from sqlmodel import Session, col, select
+
+from server.db.models import Job
+from server.eval.executors import ExecutorError, make_executor
+from server.jobs import store
+
+log = logging.getLogger("sidewalk.jobs")
+
+MAX_ATTEMPTS = 3  # a job whose executor broke (a worker killed) is retried this often
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    max_concurrent: int = 1  # jobs at once
+    workers: int = 1  # processes per job (1: in the runner's thread)
+    scheduler: str | None = None  # Dask scheduler address instead of local processes
+    stale_s: float = 15.0  # s without heartbeat before another runner takes a job over
+    heartbeat_s: float = 2.0  # s between heartbeats and cancel checks
+    poll_s: float = 0.5  # s between looks for new jobs
+    chunk: int = 16  # scenarios per work item
+
+    @classmethod
+    def from_settings(cls) -> RunnerConfig:
+        from server.settings import get_settings
+
+        s = get_settings()
+        return cls(
+            max_concurrent=s.jobs_max_concurrent,
+            workers=s.job_workers,
+            scheduler=s.jobs_scheduler,
+            stale_s=s.jobs_stale_s,
+            heartbeat_s=min(2.0, s.jobs_stale_s / 3),
+        )
+
+
+class _Stopped(Exception):
+    pass
+
+
+class JobRunner:
+    """Claims and runs jobs until :meth:`stop`."""
+
+    def __init__(self, engine: Engine, home: Path, config: RunnerConfig | None = None) -> None:
+        self.engine = engine
+        self.home = home
+        self.config = config or RunnerConfig()
+        self.id = f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(3)}"
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._active: dict[int, threading.Thread] = {}
+        self._cancel: dict[int, threading.Event] = {}
+        self._thread: threading.Thread | None = None
+
+    # ----------------------------------------------------------------- lifecycle
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._loop, name="sidewalk-jobs", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 30.0) -> None:
+        """Stop claiming, let running jobs stop between chunks, hand them back as queued."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+        for t in list(self._active.values()):
+            t.join(timeout_s)
+
+    def cancel(self, job_id: int) -> None:
+        """Signal a job running here (the database flag reaches it anyway within a beat)."""
+        with self._lock:
+            ev = self._cancel.get(job_id)
+        if ev is not None:
+            ev.set()
+
+    @property
+    def active(self) -> list[int]:
+        with self._lock:
+            return sorted(self._active)
+
+    # ----------------------------------------------------------------- the loop
+    def _loop(self) -> None:
+        last_beat = 0.0
+        while not self._stop.is_set():
+            try:
+                self._reap()
+                while len(self._active) < self.config.max_concurrent and not self._stop.is_set():
+                    job_id = store.claim_next(self.engine, self.id, self.config.stale_s)
+                    if job_id is None:
+                        break
+                    self._launch(job_id)
+                if time.monotonic() - last_beat >= self.config.heartbeat_s:
+                    self._beat()
+                    last_beat = time.monotonic()
+            except Exception:  # the database may be briefly unavailable; keep the runner alive
+                log.exception("job runner loop")
+            self._stop.wait(self.config.poll_s)
+
+    def _reap(self) -> None:
+        with self._lock:
+            for job_id, t in list(self._active.items()):
+                if not t.is_alive():
+                    del self._active[job_id]
+                    self._cancel.pop(job_id, None)
+
+    def _launch(self, job_id: int) -> None:
+        ev = threading.Event()
+        t = threading.Thread(target=self._run, args=(job_id, ev), name=f"job-{job_id}", daemon=True)
+        with self._lock:
+            self._active[job_id] = t
+            self._cancel[job_id] = ev
+        t.start()
+
+    def _beat(self) -> None:
+        ids = self.active
+        if not ids:
+            return
+        with Session(self.engine) as session:
+            session.execute(
+                update(Job)
+                .where(col(Job.id).in_(ids), Job.runner == self.id)
+                .values(heartbeat_at=store.now())
+            )
+            session.commit()
+            flagged = session.exec(
+                select(Job.id).where(col(Job.id).in_(ids), col(Job.cancel_requested))
+            ).all()
+        for job_id in flagged:
+            self.cancel(int(job_id))  # type: ignore[arg-type]
+
+    # ----------------------------------------------------------------- one job
+    def _set(self, job_id: int, **values: Any) -> None:
+        with Session(self.engine) as session:
+            session.execute(
+                update(Job).where(col(Job.id) == job_id, Job.runner == self.id).values(**values)
+            )
+            session.commit()
+
+    def _run(self, job_id: int, cancel: threading.Event) -> None:
+        with Session(self.engine) as session:
+            job = session.get(Job, job_id)
+            assert job is not None
+            kind, params, attempts = job.kind, dict(job.params), job.attempts
+            if job.cancel_requested:
+                cancel.set()
+
+        def should_stop() -> bool:
+            return cancel.is_set() or self._stop.is_set()
+
+        try:
+            if cancel.is_set():
+                raise _Stopped
+            if kind == "evaluate":
+                result = self._evaluate(job_id, params, should_stop)
+            elif kind == "ingest":
+                result = self._ingest(job_id, params, should_stop)
+            else:
+                raise store.JobError(f"unknown job kind '{kind}'")
+            if not should_stop():
+                self._set(job_id, status="done", finished_at=store.now(), **result)
+                return
+            raise _Stopped
+        except _Stopped:
+            if cancel.is_set():
+                self._set(job_id, status="cancelled", finished_at=store.now())
+            else:  # the server is stopping: hand the job back for the next runner
+                self._set(job_id, status="queued", runner=None, heartbeat_at=None)
+        except ExecutorError as exc:
+            log.warning("job %s: %s (attempt %s)", job_id, exc, attempts)
+            if attempts < MAX_ATTEMPTS:
+                self._set(job_id, status="queued", runner=None, heartbeat_at=None, error=str(exc))
+            else:
+                self._set(job_id, status="failed", finished_at=store.now(), error=str(exc))
+        except Exception as exc:
+            log.exception("job %s failed", job_id)
+            self._set(
+                job_id,
+                status="failed",
+                finished_at=store.now(),
+                error=f"{type(exc).__name__}: {exc}",
+            )
+
+    def _evaluate(
+        self, job_id: int, params: dict[str, Any], should_stop: Callable[[], bool]
+    ) -> dict[str, Any]:
+        from server.data.queries import dataset_id
+        from server.eval.evaluate import PlannerSpec, count_scores, evaluate
+
+        specs = [
+            PlannerSpec(p["name"], tuple((p.get("params") or {}).items()))
+            for p in params["planners"]
+        ]
+        with Session(self.engine) as session:
+            job = session.get(Job, job_id)
+            assert job is not None
+            pc_ids = [c["planner_config_id"] for c in (job.result or {}).get("planner_configs", [])]
+            ds_id = dataset_id(session, params["dataset"])
+            base = sum(count_scores(session, ds_id, i) for i in pc_ids)
+        self._set(job_id, n_done=base, n_done_at_start=base, error=None)
+        produced = 0
+
+        def on_stored(n: int) -> None:
+            nonlocal produced
+            produced += n
+            self._set(job_id, n_done=base + produced)
+
+        executor = make_executor(workers=self.config.workers, scheduler=self.config.scheduler)
+        outcomes = evaluate(
+            params["dataset"],
+            specs,
+            engine=self.engine,
+            home=self.home,
+            executor=executor,
+            chunk=self.config.chunk,
+            on_stored=on_stored,
+            should_stop=should_stop,
+        )
+        with Session(self.engine) as session:
+            job = session.get(Job, job_id)
+            assert job is not None
+            result = dict(job.result or {})
+        result["outcomes"] = [
+            {
+                "planner": o.planner,
+                "planner_config_id": o.planner_config_id,
+                "n_scored": o.n_scored,
+                "n_already": o.n_already,
+                "elapsed_s": round(o.elapsed_s, 3),
+            }
+            for o in outcomes
+        ]
+        result["executor"] = executor.name
+        return {"result": result}
+
+    def _ingest(
+        self, job_id: int, params: dict[str, Any], should_stop: Callable[[], bool]
+    ) -> dict[str, Any]:
+        from server.data.ingest import find_bags, ingest_paths
+
+        bags = find_bags([Path(p) for p in params["paths"]])
+        outcomes = []
+        self._set(job_id, n_done=0, n_done_at_start=0, n_total=len(bags))
+        for k, bag in enumerate(bags):
+            if should_stop():
+                break
+            for o in ingest_paths([bag], params["dataset"], engine=self.engine, home=self.home):
+                outcomes.append(
+                    {"file": o.path.name, "status": o.status, "message": o.message or None}
+                )
+            self._set(job_id, n_done=k + 1, result={"bags": outcomes})
+        failed = [o for o in outcomes if o["status"] == "failed"]
+        values: dict[str, Any] = {"result": {"bags": outcomes}}
+        if failed:
+            values["error"] = f"{len(failed)} of {len(outcomes)} bags failed to ingest"
+        return values
