@@ -189,10 +189,16 @@ class JobRunner:
                 self._set(job_id, status="queued", runner=None, heartbeat_at=None)
         except ExecutorError as exc:
             log.warning("job %s: %s (attempt %s)", job_id, exc, attempts)
+            with Session(self.engine) as session:
+                row = session.get(Job, job_id)
+                result = dict((row.result if row else None) or {})
+            result["retries"] = [*result.get("retries", []), str(exc)]  # kept after success
             if attempts < MAX_ATTEMPTS:
-                self._set(job_id, status="queued", runner=None, heartbeat_at=None, error=str(exc))
+                self._set(job_id, status="queued", runner=None, heartbeat_at=None, result=result)
             else:
-                self._set(job_id, status="failed", finished_at=store.now(), error=str(exc))
+                self._set(
+                    job_id, status="failed", finished_at=store.now(), error=str(exc), result=result
+                )
         except Exception as exc:
             log.exception("job %s failed", job_id)
             self._set(
@@ -267,7 +273,13 @@ class JobRunner:
                 break
             for o in ingest_paths([bag], params["dataset"], engine=self.engine, home=self.home):
                 outcomes.append(
-                    {"file": o.path.name, "status": o.status, "message": o.message or None}
+                    {
+                        "file": o.path.name,
+                        "status": o.status,
+                        "message": o.message or None,
+                        "bag_id": o.bag_id,
+                        "n_scenarios": o.n_scenarios,
+                    }
                 )
             self._set(job_id, n_done=k + 1, result={"bags": outcomes})
         failed = [o for o in outcomes if o["status"] == "failed"]
