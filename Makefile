@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/sidewalk demo
+	$(BIN)/sidewalk demo  # ends by serving the REST API (Ctrl-C stops it)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -467,10 +467,19 @@ def print_comparison(tables: list[Any], dataset: str) -> None:
 
 
 def evaluate_with_progress(
-    dataset: str, specs: list[Any], *, engine: Any, home: Path, jobs: int
+    dataset: str,
+    specs: list[Any],
+    *,
+    engine: Any,
+    home: Path,
+    jobs: int,
+    scheduler: str | None = None,
 ) -> list[Any]:
     """``server.eval.evaluate.evaluate`` with one progress bar per planner."""
     from server.eval.evaluate import evaluate
+    from server.eval.executors import make_executor
+
+    executor = make_executor(workers=jobs, scheduler=scheduler)
 
     with _progress() as prog:
         tasks: dict[str, Any] = {}
@@ -480,7 +489,9 @@ def evaluate_with_progress(
                 tasks[name] = prog.add_task(f"evaluate {name} on {dataset}", total=max(total, 1))
             prog.update(tasks[name], completed=done if total else 1)
 
-        return evaluate(dataset, specs, engine=engine, home=home, jobs=jobs, progress=on_progress)
+        return evaluate(
+            dataset, specs, engine=engine, home=home, executor=executor, progress=on_progress
+        )
 
 
 def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:
@@ -542,6 +553,12 @@ def evaluate(
         typer.Option(help="YAML/JSON planner parameters (`key: value`, or a section per planner)."),
     ] = None,
     jobs: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Run on a Dask cluster instead of local processes: its scheduler, e.g. tcp://head-node:8786 (workers need this package and the same SIDEWALK_HOME)."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:
     """Score every scenario of a dataset with each planner and print the summary.
@@ -549,8 +566,12 @@ def evaluate(
     Results are stored per (scenario, planner config); an interrupted run resumes where it
     stopped. The summary gives, per bag, the scenario count and the % of scenarios with
     Hausdorff ≤ 1 m (compliant, the paper's ε) and > 3 m (significant deviation).
+
+    Example:  sidewalk evaluate --dataset demo-campus --planners move_base,cohan --jobs 2
+    On a cluster:  sidewalk evaluate --dataset scand --planners move_base --scheduler tcp://head:8786
     """
     from server.eval.evaluate import EvaluateError
+    from server.eval.executors import ExecutorError
     from server.eval.results import load_scores, summary_table
     from server.planners.registry import PlannerError
     from server.settings import get_settings
@@ -563,9 +584,9 @@ def evaluate(
     t0 = time.perf_counter()
     try:
         outcomes = evaluate_with_progress(
-            dataset, specs, engine=engine, home=get_settings().home, jobs=jobs
+            dataset, specs, engine=engine, home=get_settings().home, jobs=jobs, scheduler=scheduler
         )
-    except (EvaluateError, PlannerError) as exc:
+    except (EvaluateError, PlannerError, ExecutorError, ValueError) as exc:
         raise _fail(str(exc)) from exc
     rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
     tables = [summary_table(rows, o.planner_config_id) for o in outcomes]
@@ -1043,8 +1064,24 @@ def serve(
     port: Annotated[
         int | None, typer.Option(help="Port (default $SIDEWALK_API_PORT or 8000).")
     ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help="Processes per batch job (default $SIDEWALK_JOBS_WORKERS, else one per core).",
+        ),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Run batch jobs on a Dask cluster (default $SIDEWALK_JOBS_SCHEDULER), e.g. tcp://head:8786."
+        ),
+    ] = None,
 ) -> None:
     """Start the REST API (FastAPI + uvicorn); the database is migrated on start-up.
+
+    Batch jobs (POST /jobs, POST /datasets/import) run inside this server, at most
+    $SIDEWALK_JOBS_MAX_CONCURRENT at once; jobs of a server that was killed are resumed.
 
     Example:  sidewalk serve --host 127.0.0.1 --port 8000   (then open /docs)
     """
@@ -1055,7 +1092,16 @@ def serve(
 
     base = ApiSettings.from_settings()
     settings = base.model_copy(
-        update={k: v for k, v in {"host": host, "port": port}.items() if v is not None}
+        update={
+            k: v
+            for k, v in {
+                "host": host,
+                "port": port,
+                "jobs_workers": workers,
+                "jobs_scheduler": scheduler,
+            }.items()
+            if v is not None
+        }
     )
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
 

@@ -32,6 +32,13 @@ def demo(
         bool,
         typer.Option(help="Train bc, classifier and hybrid and add the paper's second figure."),
     ] = True,
+    serve: Annotated[
+        bool,
+        typer.Option(
+            help="End by serving the REST API on $SIDEWALK_API_HOST:$SIDEWALK_API_PORT "
+            "(127.0.0.1:8000) until Ctrl-C; --no-serve just exits."
+        ),
+    ] = True,
 ) -> None:
     """Run the whole pipeline on the SYNTHETIC demo campus (generated into $SIDEWALK_HOME/demo).
 
@@ -41,6 +48,7 @@ def demo(
     $SIDEWALK_HOME/report/<dataset>/; 4. trains the classifier, BC and the hybrid on
     demo-campus (split by bag), scores bc and hybrid on both datasets and writes the paper's
     second figure to $SIDEWALK_HOME/report/learning/. Re-running reuses everything stored.
+    5. serves the REST API (see /docs) unless --no-serve.
     """
     from server import cli
     from server.data.ingest import IngestOptions, find_bags, ingest_bag
@@ -111,6 +119,8 @@ def demo(
     )
     if failed:
         raise typer.Exit(1)
+    if serve:
+        _serve(cli)
 
 
 def _learning_stage(cli, *, engine, home: Path, jobs: int) -> None:  # noqa: ANN001
@@ -168,3 +178,15 @@ def _learning_stage(cli, *, engine, home: Path, jobs: int) -> None:  # noqa: ANN
     cli.out.print(
         f"learning report: {report.files[0].parent} (learning_cdf.png, ...)", highlight=False
     )
+
+
+def _serve(cli: object) -> None:
+    from server.api.config import ApiSettings
+
+    api = ApiSettings.from_settings()
+    cli.out.print(  # type: ignore[attr-defined]
+        f"\nserving the REST API on http://{api.host}:{api.port} (docs: /docs); Ctrl-C stops it. "
+        "Writes need a token: `sidewalk token create --name me --role admin`.",
+        highlight=False,
+    )
+    cli.serve(host=None, port=None, workers=None, scheduler=None)  # type: ignore[attr-defined]

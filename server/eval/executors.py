@@ -142,8 +142,9 @@ class DaskExecutor:
         try:
             client.run(one_thread_per_worker)
             futures = client.map(fn, list(items), pure=False)
-            stream = as_completed(futures, with_results=True)
             try:
+                with client.as_current():  # as_completed looks the client up
+                    stream = as_completed(futures, with_results=True)
                 for _fut, result in stream:
                     yield result
                     if should_stop():
