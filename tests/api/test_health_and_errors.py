@@ -42,3 +42,20 @@ def test_cors_open_when_configured(env) -> None:
     with make_client(cors_origins=["http://ok.example"]) as c:
         r = c.get("/datasets", headers={"Origin": "http://ok.example"})
         assert r.headers["access-control-allow-origin"] == "http://ok.example"
+
+
+def test_oversized_streamed_body_without_content_length_is_413(env, tokens) -> None:
+    def chunks():  # noqa: ANN202 — httpx sends a generator chunked, with no Content-Length
+        yield b'{"scenario_id": 1, "parameters": {"x": "'
+        for _ in range(20):
+            yield b"y" * 50
+        yield b'"}}'
+
+    with make_client(max_body_bytes=100) as c:
+        r = c.post(
+            "/annotations",
+            content=chunks(),
+            headers={**auth(tokens["experimenter"]), "Content-Type": "application/json"},
+        )
+        assert "content-length" not in {k.lower() for k in r.request.headers}
+        assert_error(r, 413, "payload_too_large")
