@@ -41,6 +41,9 @@ class Settings(BaseSettings):
     api_port: int = Field(default=8000, ge=1, le=65535)
     api_cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)  # CORS closed
     api_max_body_bytes: int = Field(default=1024 * 1024, ge=0)  # bytes per request body
+    # Requests the API handles at once; the rest wait. Keep it below the database pool size
+    # (15 connections per process), or bursts stall on the pool (see server/api/main.py).
+    api_max_in_flight: int = Field(default=12, ge=1)
     # Annotation vocabulary (`SIDEWALK_ANNOTATION_TAGS`, comma-separated or a JSON array).
     annotation_tags: Annotated[list[str], NoDecode] = Field(
         default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS)

@@ -24,6 +24,8 @@ class ApiSettings(BaseModel):
     port: int = Field(default=8000, ge=1, le=65535)
     cors_origins: list[str] = Field(default_factory=list)
     max_body_bytes: int = Field(default=1024 * 1024, ge=0)
+    # Requests inside the app at once (the rest queue); below the database pool's size.
+    max_in_flight: int = Field(default=12, ge=1)
     annotation_tags: list[str] = Field(default_factory=lambda: list(DEFAULT_ANNOTATION_TAGS))
     data_roots: list[Path] = Field(default_factory=list)  # resolved import roots
     run_jobs: bool = True  # start the job runner with the app
@@ -44,6 +46,7 @@ class ApiSettings(BaseModel):
             port=s.api_port,
             cors_origins=s.api_cors_origins,
             max_body_bytes=s.api_max_body_bytes,
+            max_in_flight=s.api_max_in_flight,
             annotation_tags=s.annotation_tags,
             data_roots=s.import_roots,
             jobs_max_concurrent=s.jobs_max_concurrent,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -62,6 +63,33 @@ class BodySizeLimit:
         await self.app(scope, limited, send)
 
 
+class InFlightLimit:
+    """At most ``limit`` requests inside the app at once; the others wait their turn.
+
+    Each request holds at most one pooled database connection, but FastAPI runs a sync
+    dependency, the endpoint and the response check as separate thread-pool steps, and a
+    request keeps its connection between them. Unbounded, a burst of requests can hold every
+    connection while waiting for a thread whose holder waits for a connection: a stall until
+    the pool's 30 s timeout, then 500s (seen at 100 clients). Bounded below the pool's size,
+    every admitted request can finish. Event streams hold no connection between polls and
+    are exempt, so a dashboard's open streams never starve requests.
+    """
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+        self._sem: asyncio.Semaphore | None = None
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["path"].endswith("/events"):
+            await self.app(scope, receive, send)
+            return
+        if self._sem is None:
+            self._sem = asyncio.Semaphore(self.limit)
+        async with self._sem:
+            await self.app(scope, receive, send)
+
+
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     """Migrate the database, then run the job runner (it resumes orphaned jobs) until exit."""
@@ -111,6 +139,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     app.state.api_settings = settings
     errors.install(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(InFlightLimit, limit=settings.max_in_flight)
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware
 

@@ -64,14 +64,26 @@ def revoke_token(session: Session, name: str) -> ApiToken:
     return row
 
 
+LAST_USED_RESOLUTION_S = 60.0  # last_used_at is rewritten at most this often per token
+
+
 def authenticate(session: Session, token: str) -> ApiToken | None:
-    """The live token row for ``token`` (None when unknown or revoked); records its use."""
+    """The live token row for ``token`` (None when unknown or revoked); records its use.
+
+    The use is written at most once a minute: a write on every read request would serialise
+    all readers behind SQLite's single writer.
+    """
     digest = hash_token(token)
     row = session.exec(select(ApiToken).where(ApiToken.token_hash == digest)).first()
     if row is None or not hmac.compare_digest(row.token_hash, digest) or row.revoked:
         return None
-    row.last_used_at = datetime.now(UTC)
-    session.add(row)
-    session.commit()
-    session.refresh(row)
+    now = datetime.now(UTC)
+    last = row.last_used_at
+    if last is not None and last.tzinfo is None:
+        last = last.replace(tzinfo=UTC)
+    if last is None or (now - last).total_seconds() >= LAST_USED_RESOLUTION_S:
+        row.last_used_at = now
+        session.add(row)
+        session.commit()
+        session.refresh(row)
     return row
