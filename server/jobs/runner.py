@@ -25,6 +25,7 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, col, select
 
 from server.db.models import Job
+from server.eval.evaluate import JOB_CHUNK
 from server.eval.executors import ExecutorError, make_executor
 from server.jobs import store
 
@@ -41,7 +42,7 @@ class RunnerConfig:
     stale_s: float = 15.0  # s without heartbeat before another runner takes a job over
     heartbeat_s: float = 2.0  # s between heartbeats and cancel checks
     poll_s: float = 0.5  # s between looks for new jobs
-    chunk: int = 16  # scenarios per work item
+    chunk: int = JOB_CHUNK  # scenarios per work item
 
     @classmethod
     def from_settings(cls) -> RunnerConfig:
