@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict
+from pydantic import ConfigDict, StringConstraints
 from sqlmodel import Field, SQLModel
+
+from server.api.models import NO_NUL
+
+JobStatus = Literal["queued", "running", "cancelling", "cancelled", "done", "failed"]
+JobKind = Literal["evaluate", "ingest"]
+Role = Literal["viewer", "experimenter", "admin"]
+Text = Annotated[str, StringConstraints(pattern=NO_NUL, min_length=1, max_length=200)]
 
 _JOB_EXAMPLE: dict[str, Any] = {
     "id": 7,
@@ -14,7 +21,7 @@ _JOB_EXAMPLE: dict[str, Any] = {
     "status": "running",
     "params": {
         "dataset": "demo-campus",
-        "planners": [{"name": "move_base", "params": {"costmap.inflation_radius": 0.55}}],
+        "planners": [{"name": "move_base", "params": {"inflation_radius_jackal_m": 0.3}}],
     },
     "n_total": 2170,
     "n_done": 640,
@@ -39,11 +46,11 @@ _JOB_EXAMPLE: dict[str, Any] = {
 
 
 class JobPlanner(SQLModel):
-    name: str = Field(min_length=1, schema_extra={"examples": ["move_base"]})
+    name: Text = Field(schema_extra={"examples": ["move_base"]})
     params: dict[str, Any] = Field(
         default_factory=dict,
         description="parameter overrides, dotted or nested (see GET /planners)",
-        schema_extra={"examples": [{"costmap.inflation_radius": 0.55}]},
+        schema_extra={"examples": [{"inflation_radius_jackal_m": 0.3}]},
     )
 
 
@@ -58,7 +65,7 @@ class EvaluateJobCreate(SQLModel):
                     "dataset": "demo-campus",
                     "planners": [
                         {"name": "move_base", "params": {}},
-                        {"name": "move_base", "params": {"costmap.inflation_radius": 0.3}},
+                        {"name": "move_base", "params": {"inflation_radius_jackal_m": 0.3}},
                         {"name": "cohan", "params": {}},
                     ],
                 }
@@ -66,45 +73,59 @@ class EvaluateJobCreate(SQLModel):
         },
     )
 
-    dataset: str = Field(min_length=1, max_length=200)
+    dataset: Text
     planners: list[JobPlanner] = Field(min_length=1, max_length=50)
+
+
+def _ex(name: str) -> dict[str, Any]:
+    # Examples sit on the fields: FastAPI drops null members of a model-level example, which
+    # would leave required nullable fields missing from it.
+    return {"examples": [_JOB_EXAMPLE[name]]} if _JOB_EXAMPLE[name] is not None else {}
 
 
 class JobPublic(SQLModel):
     """A job and its progress; ``n_*`` count scenarios × planner configs (bags for ingest)."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [_JOB_EXAMPLE]})
-
-    id: int
-    kind: str = Field(description="evaluate | ingest")
-    status: str = Field(description="queued | running | cancelling | cancelled | done | failed")
-    params: dict[str, Any]
-    n_total: int
-    n_done: int
-    fraction: float = Field(description="n_done / n_total")
-    rate_per_s: float | None = Field(description="units per second in the current attempt")
-    eta_s: float | None = Field(description="seconds left at the current rate")
-    attempts: int = Field(description="times a runner started it (a resumed job counts again)")
-    cancel_requested: bool
-    error: str | None
-    result: dict[str, Any] | None = Field(
-        description="evaluate: planner configs and outcomes; ingest: one entry per bag"
+    id: int = Field(schema_extra=_ex("id"))
+    kind: Literal["evaluate", "ingest"] = Field(schema_extra=_ex("kind"))
+    status: JobStatus = Field(schema_extra=_ex("status"))
+    params: dict[str, Any] = Field(schema_extra=_ex("params"))
+    n_total: int = Field(schema_extra=_ex("n_total"))
+    n_done: int = Field(schema_extra=_ex("n_done"))
+    fraction: float = Field(description="n_done / n_total", schema_extra=_ex("fraction"))
+    rate_per_s: float | None = Field(
+        description="units per second in the current attempt", schema_extra=_ex("rate_per_s")
     )
-    created_by: str | None = Field(description="name of the token that created it")
-    created_at: datetime
-    started_at: datetime | None
-    finished_at: datetime | None
-    heartbeat_at: datetime | None
-    synthetic: bool = Field(description="true when the dataset holds SYNTHETIC bags")
+    eta_s: float | None = Field(
+        description="seconds left at the current rate", schema_extra=_ex("eta_s")
+    )
+    attempts: int = Field(
+        description="times a runner started it (a resumed job counts again)",
+        schema_extra=_ex("attempts"),
+    )
+    cancel_requested: bool = Field(schema_extra=_ex("cancel_requested"))
+    error: str | None = Field(schema_extra={"examples": ["1 of 3 bags failed to ingest"]})
+    result: dict[str, Any] | None = Field(
+        description="evaluate: planner configs and outcomes; ingest: one entry per bag",
+        schema_extra=_ex("result"),
+    )
+    created_by: str | None = Field(
+        description="name of the token that created it", schema_extra=_ex("created_by")
+    )
+    created_at: datetime = Field(schema_extra=_ex("created_at"))
+    started_at: datetime | None = Field(schema_extra=_ex("started_at"))
+    finished_at: datetime | None = Field(schema_extra={"examples": ["2026-12-15T09:31:02Z"]})
+    heartbeat_at: datetime | None = Field(schema_extra=_ex("heartbeat_at"))
+    synthetic: bool = Field(
+        description="true when the dataset holds SYNTHETIC bags", schema_extra=_ex("synthetic")
+    )
 
 
 class JobsPublic(SQLModel):
-    model_config = ConfigDict(
-        json_schema_extra={"examples": [{"data": [_JOB_EXAMPLE], "count": 1}]}
-    )
-
     data: list[JobPublic]
-    count: int = Field(description="total matching jobs (before limit/offset)")
+    count: int = Field(
+        description="total matching jobs (before limit/offset)", schema_extra={"examples": [1]}
+    )
 
 
 class ImportCreate(SQLModel):
@@ -115,13 +136,11 @@ class ImportCreate(SQLModel):
         json_schema_extra={"examples": [{"path": "scand/2026-12-01", "dataset": "scand-december"}]},
     )
 
-    path: str = Field(
-        min_length=1,
-        max_length=4096,
+    path: Annotated[str, StringConstraints(pattern=NO_NUL, min_length=1, max_length=4096)] = Field(
         description="a .bag file or a folder (searched recursively); relative to a data root, "
         "or absolute inside one",
     )
-    dataset: str = Field(min_length=1, max_length=200, description="dataset to ingest into")
+    dataset: Text = Field(description="dataset to ingest into")
 
 
 class DataRootsPublic(SQLModel):
@@ -138,76 +157,26 @@ class TokenCreate(SQLModel):
         json_schema_extra={"examples": [{"name": "tablet-1", "role": "experimenter"}]},
     )
 
-    name: str = Field(min_length=1, max_length=200, description="unique; who or what uses it")
-    role: str = Field(description="viewer | experimenter | admin")
+    name: Text = Field(description="unique; who or what uses it")
+    role: Role
 
 
 class TokenPublic(SQLModel):
-    model_config = ConfigDict(
-        json_schema_extra={
-            "examples": [
-                {
-                    "id": 2,
-                    "name": "tablet-1",
-                    "role": "experimenter",
-                    "created_at": "2026-12-15T09:00:00Z",
-                    "last_used_at": None,
-                    "revoked": False,
-                }
-            ]
-        }
-    )
-
-    id: int
-    name: str
-    role: str
-    created_at: datetime
-    last_used_at: datetime | None
-    revoked: bool
+    # Examples on the fields (see _ex): last_used_at is null until the first use.
+    id: int = Field(schema_extra={"examples": [2]})
+    name: str = Field(schema_extra={"examples": ["tablet-1"]})
+    role: Role = Field(schema_extra={"examples": ["experimenter"]})
+    created_at: datetime = Field(schema_extra={"examples": ["2026-12-15T09:00:00Z"]})
+    last_used_at: datetime | None = Field(schema_extra={"examples": ["2026-12-15T09:31:00Z"]})
+    revoked: bool = Field(schema_extra={"examples": [False]})
 
 
 class TokenCreated(TokenPublic):
     """The new token; ``token`` is shown this once and never stored."""
 
-    model_config = ConfigDict(
-        json_schema_extra={
-            "examples": [
-                {
-                    "id": 2,
-                    "name": "tablet-1",
-                    "role": "experimenter",
-                    "created_at": "2026-12-15T09:00:00Z",
-                    "last_used_at": None,
-                    "revoked": False,
-                    "token": "q3YdX0c1m5sVv8Jm1pQz7n2o0XbA4k9wR6tLhC3eF5g",
-                }
-            ]
-        }
-    )
-
-    token: str
+    token: str = Field(schema_extra={"examples": ["q3YdX0c1m5sVv8Jm1pQz7n2o0XbA4k9wR6tLhC3eF5g"]})
 
 
 class TokensPublic(SQLModel):
-    model_config = ConfigDict(
-        json_schema_extra={
-            "examples": [
-                {
-                    "data": [
-                        {
-                            "id": 1,
-                            "name": "lab-admin",
-                            "role": "admin",
-                            "created_at": "2026-12-15T08:00:00Z",
-                            "last_used_at": "2026-12-15T09:31:00Z",
-                            "revoked": False,
-                        }
-                    ],
-                    "count": 1,
-                }
-            ]
-        }
-    )
-
     data: list[TokenPublic]
-    count: int
+    count: int = Field(schema_extra={"examples": [1]})

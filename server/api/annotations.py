@@ -8,9 +8,9 @@ from typing import Any
 
 from sqlmodel import Session, col, or_, select
 
-from server.api.errors import invalid, not_found
+from server.api.errors import ApiError, invalid, not_found
 from server.api.models import AnnotationCreate, AnnotationUpdate
-from server.db.models import Annotation, Bag, Scenario
+from server.db.models import Annotation, ApiToken, Bag, Scenario
 
 OPEN_TAG = "other"  # with it in the vocabulary, tags outside the vocabulary are accepted
 
@@ -111,6 +111,17 @@ def _get(session: Session, annotation_id: int) -> Annotation:
     return row
 
 
+def check_owner(row: Annotation, token: ApiToken) -> None:
+    """Only the author (the token that wrote it) or an admin may change an annotation."""
+    if token.role == "admin" or token.name == row.author:
+        return
+    raise ApiError(
+        403,
+        f"annotation {row.id} belongs to '{row.author}': only its author or an admin may change it",
+        detail={"author": row.author, "token": token.name},
+    )
+
+
 def get(session: Session, annotation_id: int) -> dict[str, Any]:
     return to_dict(_get(session, annotation_id))
 
@@ -143,9 +154,14 @@ def list_(
 
 
 def update(
-    session: Session, annotation_id: int, body: AnnotationUpdate, vocabulary: Sequence[str]
+    session: Session,
+    annotation_id: int,
+    body: AnnotationUpdate,
+    vocabulary: Sequence[str],
+    token: ApiToken,
 ) -> dict[str, Any]:
     row = _get(session, annotation_id)
+    check_owner(row, token)
     tags = check_tags(body.tags, vocabulary) if body.tags is not None else list(row.tags)
     note = body.note if body.note is not None else row.note
     _note_or_tags(tags, note)
@@ -158,6 +174,8 @@ def update(
     return to_dict(row)
 
 
-def delete(session: Session, annotation_id: int) -> None:
-    session.delete(_get(session, annotation_id))
+def delete(session: Session, annotation_id: int, token: ApiToken) -> None:
+    row = _get(session, annotation_id)
+    check_owner(row, token)
+    session.delete(row)
     session.commit()

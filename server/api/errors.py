@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -22,6 +23,7 @@ CODES = {
     409: "conflict",
     413: "payload_too_large",
     422: "validation_error",
+    429: "too_many_requests",
     500: "internal_error",
     503: "unavailable",
 }
@@ -72,7 +74,35 @@ def error_response(
     )
 
 
-async def _http_error(_request: Request, exc: Exception) -> JSONResponse:
+_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
+def _template(path: str) -> re.Pattern[str]:
+    """A regex of an OpenAPI path: each ``{param}`` is one path segment."""
+    return re.compile("[^/]+".join(re.escape(part) for part in re.split(r"\{[^/{}]+\}", path)))
+
+
+def allowed_methods(request: Request) -> list[str]:
+    """The methods the OpenAPI schema gives the request's path (empty for a path outside it).
+
+    Starlette's 405 lists only the methods of the first route whose path matched, but FastAPI
+    makes one route per method (GET and POST /annotations are two), so that ``Allow`` misses
+    methods; RFC 9110 wants all of them. A literal path (/annotations/tags) is its own
+    resource even though a templated one (/annotations/{id}) matches it too.
+    """
+    paths: dict[str, dict[str, Any]] = request.app.openapi().get("paths", {})
+    path, root = request.scope.get("path", ""), request.scope.get("root_path", "")
+    if root and path.startswith(root):
+        path = path[len(root) :]
+    if path in paths:
+        items = [paths[path]]
+    else:
+        items = [v for k, v in paths.items() if "{" in k and _template(k).fullmatch(path)]
+    found = {m.upper() for item in items for m in item}
+    return [m for m in _METHODS if m in found]
+
+
+async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     if isinstance(exc, ApiError):
         return error_response(
@@ -80,7 +110,10 @@ async def _http_error(_request: Request, exc: Exception) -> JSONResponse:
         )
     message = exc.detail if isinstance(exc.detail, str) else CODES.get(exc.status_code, "error")
     detail = None if isinstance(exc.detail, str) else exc.detail
-    return error_response(exc.status_code, message, detail=detail, headers=exc.headers)
+    headers = exc.headers
+    if exc.status_code == 405 and (methods := allowed_methods(request)):
+        headers = {**(headers or {}), "Allow": ", ".join(methods)}
+    return error_response(exc.status_code, message, detail=detail, headers=headers)
 
 
 async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
@@ -106,21 +139,55 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(Exception, _unexpected)
 
 
-# OpenAPI: the error responses every route may give.
-ERROR_SCHEMA: dict[str, Any] = {
-    "type": "object",
-    "properties": {
-        "error": {
-            "type": "object",
-            "properties": {
-                "code": {"type": "string"},
-                "message": {"type": "string"},
-                "detail": {},
-            },
-            "required": ["code", "message", "detail"],
-        }
-    },
+# OpenAPI: the error responses a route may give, one schema per status with examples on its
+# fields (FastAPI drops a ``null`` member from an object example; a field example survives).
+_EXAMPLES: dict[int, tuple[str, Any]] = {
+    400: ("There was an error parsing the body", None),
+    401: ("this request needs a bearer token", None),
+    403: (
+        "role 'viewer' may not do this; it needs 'experimenter' or above",
+        {"role": "viewer", "needed": "experimenter"},
+    ),
+    404: ("no scenario with id 999999", None),
+    405: ("Method Not Allowed", None),
+    409: ("the request conflicts with the resource's current state", None),
+    413: ("request body over 1048576 bytes", None),
+    422: (
+        "body.scenario_id: Field required",
+        [{"type": "missing", "loc": ["body", "scenario_id"], "msg": "Field required"}],
+    ),
+    429: ("too many requests; retry after the Retry-After header's seconds", None),
+    500: ("internal server error", "OperationalError"),
+    503: ("the database is unreachable", None),
 }
+BODY = (400, 413, 422)  # what a route with a JSON body adds: unreadable, too big, invalid
+
+
+def error_schema(status: int) -> dict[str, Any]:
+    """The JSON Schema of the one error format, with examples for ``status``."""
+    code = CODES.get(status, "error")
+    message, detail = _EXAMPLES.get(status, (code, None))
+    return {
+        "type": "object",
+        "properties": {
+            "error": {
+                "type": "object",
+                "properties": {
+                    "code": {"type": "string", "examples": [code]},
+                    "message": {"type": "string", "examples": [message]},
+                    "detail": {
+                        "description": "machine-readable specifics (null when there are none)",
+                        "examples": [detail],
+                    },
+                },
+                "required": ["code", "message", "detail"],
+            }
+        },
+        "required": ["error"],
+    }
+
+
+ERROR_SCHEMA: dict[str, Any] = error_schema(500)
 
 
 def responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
@@ -128,12 +195,7 @@ def responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     return {
         s: {
             "description": CODES.get(s, "error"),
-            "content": {
-                "application/json": {
-                    "schema": ERROR_SCHEMA,
-                    "example": error_body(CODES.get(s, "error"), "…", None),
-                }
-            },
+            "content": {"application/json": {"schema": error_schema(s)}},
         }
         for s in statuses
     }

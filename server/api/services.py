@@ -292,10 +292,17 @@ def build_planner(name: str, params: dict[str, Any] | None = None) -> Any:
     if name not in planners:
         raise not_found(f"unknown planner '{name}' (available: {', '.join(planners)})")
     _check_types(planners[name], name, params or {})
+    from server.learn.checkpoints import CheckpointError
+
     try:
         return make_planner(name, params or {})
     except PlannerError as exc:
         raise invalid(str(exc), detail=[{"loc": ["body", "parameters"], "msg": str(exc)}]) from exc
+    except CheckpointError as exc:  # bc / hybrid without a usable checkpoint
+        raise invalid(
+            f"parameters.checkpoint: {exc}",
+            detail=[{"loc": ["body", "parameters", "checkpoint"], "msg": str(exc)}],
+        ) from exc
 
 
 def _load(engine: Engine, scenario_id: int, *, with_scans: bool = True) -> Any:

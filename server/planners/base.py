@@ -60,6 +60,16 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
+MIN_DENSIFY_SPACING_M = 0.005  # m; finer would multiply points without changing the shape
+
+
+def check_spacing(spacing_m: float) -> None:
+    """``spacing_m`` is 0 (raw waypoints) or at least :data:`MIN_DENSIFY_SPACING_M`."""
+    if spacing_m != 0 and not spacing_m >= MIN_DENSIFY_SPACING_M:
+        msg = f"spacing_m must be 0 or >= {MIN_DENSIFY_SPACING_M} m (got {spacing_m})"
+        raise ValueError(msg)
+
+
 def densify_path(path_robot: np.ndarray, spacing_m: float) -> np.ndarray:
     """The same polyline with points inserted so that consecutive points are at most
     ``spacing_m`` apart (the original vertices kept). Hausdorff compares point sets, so a

@@ -22,7 +22,7 @@ from torch import nn
 from server.data.scenarios import Scenario
 from server.learn.bev import BEVConfig, scenario_bev, scenario_state
 from server.learn.checkpoints import CheckpointError, find_checkpoint, nets_from_payload, read_file
-from server.planners.base import PlanResult, densify_path
+from server.planners.base import PlanResult, check_spacing, densify_path
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,9 @@ class BCConfig:
     checkpoint: str = ""  # name or id of a bc (or hybrid) checkpoint; required
     device: str = "cpu"  # torch device for inference ("cuda" where available)
     spacing_m: float = 0.05  # m; the K waypoints are densified to this (0: raw waypoints)
+
+    def __post_init__(self) -> None:
+        check_spacing(self.spacing_m)
 
 
 @dataclass(frozen=True)

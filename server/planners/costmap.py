@@ -36,6 +36,7 @@ FREE_SPACE = 0
 INSCRIBED_INFLATED_OBSTACLE = 253
 LETHAL_OBSTACLE = 254
 NO_INFORMATION = 255
+MIN_RESOLUTION_M = 0.01  # m/cell; finer is refused (see CostmapConfig.__post_init__)
 
 # Footprints in base_link (planners.md §5).
 JACKAL_POLYGON_M = ((-0.21, -0.165), (-0.21, 0.165), (0.21, 0.165), (0.21, -0.165))
@@ -124,6 +125,11 @@ class CostmapConfig:
             if not getattr(self, name) > 0:
                 msg = f"{name} must be > 0 (got {getattr(self, name)})"
                 raise ValueError(msg)
+        # A finer grid makes the planners' cost grow with the square of 1/resolution; below
+        # 1 cm a request would run for hours instead of failing.
+        if self.resolution_m < MIN_RESOLUTION_M:
+            msg = f"resolution_m must be >= {MIN_RESOLUTION_M} m (got {self.resolution_m})"
+            raise ValueError(msg)
         if self.margin_m < 0 or self.min_obstacle_height_m > self.max_obstacle_height_m:
             msg = "margin_m must be >= 0 and min_obstacle_height_m <= max_obstacle_height_m"
             raise ValueError(msg)

@@ -23,7 +23,7 @@ from typing import ClassVar
 import torch
 
 from server.data.scenarios import Scenario
-from server.planners.base import PlanResult, densify_path
+from server.planners.base import PlanResult, check_spacing, densify_path
 from server.planners.bc import bc_waypoints, load_nets, net_inputs
 from server.planners.move_base import MoveBaseConfig, MoveBasePlanner
 
@@ -41,6 +41,7 @@ class HybridConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.threshold <= 1.0:
             raise ValueError(f"threshold must be within [0, 1] (got {self.threshold})")
+        check_spacing(self.spacing_m)
 
 
 class HybridPlanner:

@@ -15,6 +15,8 @@ import numpy as np
 from server.data.scenarios import Scenario
 from server.planners.base import PlanResult
 
+MIN_SPACING_M = 0.005  # m
+
 
 @dataclass(frozen=True)
 class StraightLineConfig:
@@ -23,8 +25,9 @@ class StraightLineConfig:
     spacing_m: float = 0.05  # m between path points (the costmap resolution of later planners)
 
     def __post_init__(self) -> None:
-        if not self.spacing_m > 0:
-            msg = f"spacing_m must be > 0 (got {self.spacing_m})"
+        # Bounded below: 1e-7 m would ask for 10^8 points (a hung request, not an answer).
+        if not self.spacing_m >= MIN_SPACING_M:
+            msg = f"spacing_m must be >= {MIN_SPACING_M} m (got {self.spacing_m})"
             raise ValueError(msg)
 
 

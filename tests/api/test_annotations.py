@@ -72,8 +72,10 @@ def test_create_list_edit_delete(client, tokens) -> None:
         client.patch("/annotations/999999", json={"note": "x"}, headers=h), 404, "not_found"
     )
 
-    for x in (a, b):
-        assert client.delete(f"/annotations/{x['id']}", headers=h).status_code == 204
+    assert client.delete(f"/annotations/{a['id']}", headers=h).status_code == 204  # its author
+    assert (
+        client.delete(f"/annotations/{b['id']}", headers=auth(tokens["admin"])).status_code == 204
+    )
     assert_error(client.get(f"/annotations/{a['id']}"), 404, "not_found")
     assert_error(client.delete(f"/annotations/{a['id']}", headers=h), 404, "not_found")
     assert client.get("/annotations").json() == {"data": [], "count": 0}
@@ -207,3 +209,44 @@ def test_deleting_a_bag_cascades(env, client, tokens) -> None:
         s.delete(s.get(Bag, bag_id))
         s.commit()
         assert s.exec(select(Annotation)).all() == []
+
+
+def test_only_the_author_or_an_admin_may_edit_or_delete(env, client, tokens) -> None:
+    from server.api.security import create_token
+
+    with Session(env.engine) as s:
+        other = create_token(s, name=f"other-experimenter-{id(env)}", role="experimenter")[1]
+    sid, _, _ = _ids(client)
+    author, admin, viewer = (auth(tokens[r]) for r in ("experimenter", "admin", "viewer"))
+    a = client.post(
+        "/annotations", json={"scenario_id": sid, "tags": ["freezes"]}, headers=author
+    ).json()
+    url = f"/annotations/{a['id']}"
+
+    for r in (
+        client.patch(url, json={"note": "not mine"}, headers=auth(other)),
+        client.delete(url, headers=auth(other)),
+    ):
+        err = assert_error(r, 403, "forbidden")
+        assert a["author"] in err["message"]
+        assert err["detail"] == {"author": a["author"], "token": f"other-experimenter-{id(env)}"}
+    for r in (
+        client.patch(url, json={"note": "x"}, headers=viewer),
+        client.delete(url, headers=viewer),
+    ):
+        assert assert_error(r, 403, "forbidden")["detail"]["needed"] == "experimenter"
+    assert client.get(url).json() == a  # nothing changed
+
+    r = client.patch(url, json={"note": "mine"}, headers=author)
+    assert r.status_code == 200 and r.json()["note"] == "mine" and r.json()["author"] == a["author"]
+    r = client.patch(url, json={"tags": ["hesitates"]}, headers=admin)
+    assert r.status_code == 200 and r.json()["tags"] == ["hesitates"]
+    assert r.json()["author"] == a["author"]  # an admin's edit keeps the author
+    assert_error(client.delete("/annotations/999999", headers=auth(other)), 404, "not_found")
+    assert client.delete(url, headers=admin).status_code == 204
+    assert_error(client.get(url), 404, "not_found")
+
+    b = client.post(
+        "/annotations", json={"scenario_id": sid, "note": "to delete"}, headers=author
+    ).json()
+    assert client.delete(f"/annotations/{b['id']}", headers=author).status_code == 204

@@ -80,7 +80,7 @@ def test_absolute_path_into_outside_via_root_prefix_trick(env, tokens, roots) ->
         ("missing-folder", 404, "not_found", "does not exist"),
         ("notes.txt", 422, "validation_error", "not a .bag"),
         ("empty", 422, "validation_error", "no .bag files"),
-        ("campus\x00.bag", 422, "validation_error", "NUL"),
+        ("campus\x00.bag", 422, "validation_error", "body.path"),
         ("   ", 422, "validation_error", "empty"),
     ],
 )

@@ -61,3 +61,19 @@ def test_plan_errors(client, tokens) -> None:
     assert_error(
         client.post("/planners/move_base/plan", json={}, headers=h), 422, "validation_error"
     )
+
+
+@pytest.mark.parametrize("planner", ["bc", "hybrid"])
+def test_learned_planner_without_checkpoint_is_422_naming_it(client, tokens, planner) -> None:
+    h = auth(tokens["experimenter"])
+    r = client.post(f"/planners/{planner}/plan", json={"scenario_id": 1}, headers=h)
+    err = assert_error(r, 422, "validation_error")
+    assert "checkpoint" in err["message"] and "sidewalk train" in err["message"]
+    bev = client.get("/scenarios/1/bev.png", params={"planners": planner}, headers=h)
+    assert "checkpoint" in assert_error(bev, 422, "validation_error")["message"]
+
+
+def test_absurdly_fine_parameters_are_refused_not_run(client, tokens) -> None:
+    body = {"scenario_id": 1, "parameters": {"spacing_m": 1e-7}}
+    r = client.post("/planners/straight_line/plan", json=body, headers=auth(tokens["experimenter"]))
+    assert "spacing_m must be >= 0.005" in assert_error(r, 422, "validation_error")["message"]

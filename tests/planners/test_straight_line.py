@@ -30,8 +30,15 @@ def test_bad_parameters_are_explained() -> None:
         make_planner("nope")
     with pytest.raises(PlannerError, match="no parameter.*spacing"):
         make_planner("straight_line", {"spacing": "1"})
-    with pytest.raises(PlannerError, match="spacing_m must be > 0"):
+    with pytest.raises(PlannerError, match="spacing_m must be >= 0.005 m"):
         make_planner("straight_line", {"spacing_m": "-1"})
+    # Too fine to answer (10^8 points for a 10 m goal) is refused, not attempted.
+    with pytest.raises(PlannerError, match=r"spacing_m must be >= 0.005 m \(got 1e-07\)"):
+        make_planner("straight_line", {"spacing_m": 1e-7})
+    with pytest.raises(PlannerError, match="resolution_m must be >= 0.01 m"):
+        make_planner("move_base", {"resolution_m": 1e-4})
+    with pytest.raises(PlannerError, match="spacing_m must be 0 or >= 0.005 m"):
+        make_planner("bc", {"spacing_m": 1e-6})
     with pytest.raises(PlannerError, match="cannot read 'abc'"):
         make_planner("straight_line", {"spacing_m": "abc"})
     with pytest.raises(PlannerError, match="key=value"):

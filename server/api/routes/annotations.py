@@ -2,35 +2,42 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Response
 
 from server.api import annotations
 from server.api.deps import ApiSettingsDep, ExperimenterDep, SessionDep
-from server.api.errors import responses
+from server.api.errors import BODY, responses
 from server.api.models import (
+    LIMIT,
+    OFFSET,
     AnnotationCreate,
     AnnotationPublic,
     AnnotationsPublic,
     AnnotationTagsPublic,
     AnnotationUpdate,
+    id_path,
+    id_query,
+    text_query,
 )
 
 router = APIRouter(prefix="/annotations", tags=["annotations"])
-_WRITE = responses(401, 403, 404, 413, 422)
+AnnotationId = Annotated[int, id_path("annotation")]
 
 
-@router.get("", response_model=AnnotationsPublic, responses=responses(422))
+@router.get(
+    "", response_model=AnnotationsPublic, summary="List annotations", responses=responses(422)
+)
 def read_annotations(
     session: SessionDep,
     *,
-    scenario_id: int | None = None,
+    scenario_id: Annotated[int | None, id_query("the scenario's id", 42)] = None,
     bag_id: Annotated[
-        int | None, Query(description="the bag's ranges and its scenarios' annotations")
+        int | None, id_query("the bag's id: its ranges and its scenarios' annotations")
     ] = None,
-    tag: Annotated[str | None, Query(examples=["cuts_corner"])] = None,
-    author: Annotated[str | None, Query(description="token name")] = None,
-    limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    tag: Annotated[str | None, text_query("has this tag", "cuts_corner")] = None,
+    author: Annotated[str | None, text_query("token name", "alice")] = None,
+    limit: Annotated[int, LIMIT] = 50,
+    offset: Annotated[int, OFFSET] = 0,
 ) -> Any:
     """Annotations, newest first, filtered and paginated; ``count`` is the total before paging."""
     data, count = annotations.list_(
@@ -45,44 +52,67 @@ def read_annotations(
     return {"data": data, "count": count}
 
 
-@router.get("/tags", response_model=AnnotationTagsPublic)
+@router.get("/tags", response_model=AnnotationTagsPublic, summary="The tag vocabulary")
 def read_annotation_tags(settings: ApiSettingsDep) -> Any:
     """The failure-reason vocabulary (``SIDEWALK_ANNOTATION_TAGS``)."""
     tags = settings.annotation_tags
     return {"tags": tags, "open": annotations.OPEN_TAG in tags}
 
 
-@router.post("", response_model=AnnotationPublic, status_code=201, responses=_WRITE)
+@router.post(
+    "",
+    response_model=AnnotationPublic,
+    status_code=201,
+    summary="Annotate a scenario or a bag range",
+    responses=responses(401, 403, 404, *BODY),
+)
 def create_annotation(
     session: SessionDep, settings: ApiSettingsDep, token: ExperimenterDep, body: AnnotationCreate
 ) -> Any:
     """Annotate a scenario, or a bag's time range; needs an ``experimenter`` token (its name
-    becomes the author)."""
+    becomes the author). 404 for an unknown scenario or bag; 422 for two targets or none, a
+    range outside the bag, an unknown tag (closed vocabulary) or neither tags nor a note."""
     return annotations.create(session, body, token.name, settings.annotation_tags)
 
 
-@router.get("/{id}", response_model=AnnotationPublic, responses=responses(404))
-def read_annotation(session: SessionDep, id: int) -> Any:
+@router.get(
+    "/{id}",
+    response_model=AnnotationPublic,
+    summary="One annotation",
+    responses=responses(404, 422),
+)
+def read_annotation(session: SessionDep, id: AnnotationId) -> Any:
     """One annotation."""
     return annotations.get(session, id)
 
 
-@router.patch("/{id}", response_model=AnnotationPublic, responses=_WRITE)
+@router.patch(
+    "/{id}",
+    response_model=AnnotationPublic,
+    summary="Edit an annotation",
+    responses=responses(401, 403, 404, *BODY),
+)
 def update_annotation(
     session: SessionDep,
     settings: ApiSettingsDep,
-    _token: ExperimenterDep,
-    id: int,
+    token: ExperimenterDep,
+    id: AnnotationId,
     body: AnnotationUpdate,
 ) -> Any:
-    """Change the tags and/or the note; needs an ``experimenter`` token."""
-    return annotations.update(session, id, body, settings.annotation_tags)
+    """Change the tags and/or the note. Only the annotation's author (the token that wrote it)
+    or an ``admin`` may: any other token gets 403 naming the author."""
+    return annotations.update(session, id, body, settings.annotation_tags, token)
 
 
 @router.delete(
-    "/{id}", status_code=204, response_class=Response, responses=responses(401, 403, 404)
+    "/{id}",
+    status_code=204,
+    response_class=Response,
+    summary="Delete an annotation",
+    responses=responses(401, 403, 404, 422),
 )
-def delete_annotation(session: SessionDep, _token: ExperimenterDep, id: int) -> Response:
-    """Delete an annotation; needs an ``experimenter`` token."""
-    annotations.delete(session, id)
+def delete_annotation(session: SessionDep, token: ExperimenterDep, id: AnnotationId) -> Response:
+    """Delete an annotation. Only its author or an ``admin`` may: any other token gets 403
+    naming the author."""
+    annotations.delete(session, id, token)
     return Response(status_code=204)

@@ -1,25 +1,27 @@
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from fastapi import APIRouter
 
 from server.api import services
 from server.api.deps import SessionDep
 from server.api.errors import responses
-from server.api.models import DatasetPublic, DatasetsPublic
+from server.api.models import DatasetPublic, DatasetsPublic, id_path
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 
 
-@router.get("", response_model=DatasetsPublic)
+@router.get("", response_model=DatasetsPublic, summary="List datasets")
 def read_datasets(session: SessionDep) -> Any:
     """Every dataset with its number of bags and scenarios; ``synthetic`` marks generated data."""
     data = services.list_datasets(session)
     return {"data": data, "count": len(data)}
 
 
-@router.get("/{id}", response_model=DatasetPublic, responses=responses(404))
-def read_dataset(session: SessionDep, id: int) -> Any:
-    """One dataset by id."""
+@router.get(
+    "/{id}", response_model=DatasetPublic, summary="One dataset", responses=responses(404, 422)
+)
+def read_dataset(session: SessionDep, id: Annotated[int, id_path("dataset")]) -> Any:
+    """One dataset by id, with its number of bags and scenarios."""
     return services.get_dataset(session, id)

@@ -11,9 +11,25 @@ from server.api.models import HealthPublic
 router = APIRouter(tags=["health"])
 
 
-@router.get("/healthz", response_model=HealthPublic)
+@router.get(
+    "/healthz",
+    response_model=HealthPublic,
+    summary="Liveness and database revision",
+    responses={
+        503: {
+            "model": HealthPublic,
+            "description": "the database is unreachable",
+            "content": {
+                "application/json": {
+                    "example": {"status": "error", "database": "error: OperationalError"}
+                }
+            },
+        }
+    },
+)
 def read_health(engine: EngineDep) -> Any:
-    """Liveness and the database's migration revision (open to everyone)."""
+    """Liveness and the database's migration revision (open to everyone, even when the server
+    binds a non-loopback address); 503 when the database is unreachable."""
     from alembic.runtime.migration import MigrationContext
 
     try:

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 
 from server.api.admin_models import DataRootsPublic, ImportCreate, JobPublic
 from server.api.deps import AdminDep, ApiSettingsDep, SessionDep
-from server.api.errors import ApiError, responses
+from server.api.errors import BODY, ApiError, responses
 from server.data.roots import OutsideRootsError, resolve_under_roots
 from server.jobs import store
 
@@ -23,7 +23,7 @@ def read_data_roots(settings: ApiSettingsDep, _token: AdminDep) -> Any:
     "/import",
     response_model=JobPublic,
     status_code=202,
-    responses=responses(401, 403, 404, 413, 422, 429),
+    responses=responses(401, 403, 404, 429, *BODY),
 )
 def import_bags(
     session: SessionDep, settings: ApiSettingsDep, token: AdminDep, body: ImportCreate

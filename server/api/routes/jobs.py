@@ -12,15 +12,16 @@ from fastapi.sse import EventSourceResponse
 from sqlmodel import Session
 
 from server.api import services
-from server.api.admin_models import EvaluateJobCreate, JobPublic, JobsPublic
+from server.api.admin_models import EvaluateJobCreate, JobKind, JobPublic, JobsPublic, JobStatus
 from server.api.deps import AdminDep, ApiSettingsDep, EngineDep, SessionDep
-from server.api.errors import ApiError, not_found, responses
-from server.api.models import CompliancePublic
-from server.db.models import JOB_FINAL_STATES, JOB_STATES
+from server.api.errors import BODY, ApiError, not_found, responses
+from server.api.models import CompliancePublic, id_path
+from server.db.models import JOB_FINAL_STATES
 from server.jobs import store
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
-_WRITE = responses(401, 403, 404, 409, 413, 422, 429)
+_WRITE = responses(401, 403, 404, 409, 429, *BODY)
+JobId = Annotated[int, id_path("job", 7)]
 
 
 def _view(session: Session, job_id: int) -> dict[str, Any]:
@@ -73,29 +74,25 @@ def create_job(
 def read_jobs(
     session: SessionDep,
     *,
-    status: Annotated[
-        str | None, Query(description=" | ".join(JOB_STATES), examples=["running"])
-    ] = None,
-    kind: Annotated[str | None, Query(description="evaluate | ingest")] = None,
-    limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    status: Annotated[JobStatus | None, Query(examples=["running"])] = None,
+    kind: Annotated[JobKind | None, Query(examples=["evaluate"])] = None,
+    limit: Annotated[int, Query(ge=1, le=500, examples=[50])] = 50,
+    offset: Annotated[int, Query(ge=0, le=2**31 - 1, examples=[0])] = 0,
 ) -> Any:
     """Jobs, newest first; ``count`` is the total before paging."""
-    if status is not None and status not in JOB_STATES:
-        raise ApiError(422, f"unknown status '{status}' (one of {', '.join(JOB_STATES)})")
     rows, count = store.list_jobs(session, status=status, kind=kind, limit=limit, offset=offset)
     data = [store.job_view(j, synthetic=store.job_synthetic(session, j)) for j in rows]
     return {"data": data, "count": count}
 
 
 @router.get("/{id}", response_model=JobPublic, responses=responses(404, 422))
-def read_job(session: SessionDep, id: int) -> Any:
+def read_job(session: SessionDep, id: JobId) -> Any:
     """One job with its progress: done, total, rate (per second) and ETA (seconds)."""
     return _view(session, id)
 
 
 @router.post("/{id}/cancel", response_model=JobPublic, status_code=202, responses=_WRITE)
-def cancel_job(session: SessionDep, request: Request, _token: AdminDep, id: int) -> Any:
+def cancel_job(session: SessionDep, request: Request, _token: AdminDep, id: JobId) -> Any:
     """Cancel a job; needs an ``admin`` token. A queued job is cancelled at once, a running one
     within seconds (scores already stored stay stored). 409 when it has already ended."""
     try:
@@ -111,7 +108,7 @@ def cancel_job(session: SessionDep, request: Request, _token: AdminDep, id: int)
 
 
 @router.get("/{id}/results", response_model=CompliancePublic, responses=responses(404, 422))
-def read_job_results(session: SessionDep, engine: EngineDep, id: int) -> Any:
+def read_job_results(session: SessionDep, engine: EngineDep, id: JobId) -> Any:
     """The compliance table of an evaluate job's planner configurations over what is scored
     so far (complete once the job is ``done``); CSV/Parquet exports are under ``/results``."""
     from server.eval.results import load_scores
@@ -148,7 +145,7 @@ def read_job_results(session: SessionDep, engine: EngineDep, id: int) -> Any:
 )
 async def read_job_events(
     engine: EngineDep,
-    id: int,
+    id: JobId,
     interval_s: Annotated[float, Query(ge=0.1, le=60, description="polling period")] = 1.0,
     timeout_s: Annotated[
         float, Query(gt=0, le=86400, description="close the stream after this long")

@@ -7,33 +7,59 @@ from fastapi import APIRouter, Query, Response
 from server.api import services
 from server.api.deps import EngineDep, SessionDep
 from server.api.errors import responses
-from server.api.models import ScenarioDetailPublic, ScenariosPublic
+from server.api.models import (
+    LIMIT,
+    OFFSET,
+    ScenarioDetailPublic,
+    ScenariosPublic,
+    id_path,
+    id_query,
+    text_query,
+)
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
+
+# A comma-separated subset of services.BEV_LAYERS, possibly empty (the demonstration only).
+_LAYER = "(?:costmap|people|lidar)"
+LAYERS_PATTERN = rf"^\s*(?:{_LAYER}\s*(?:,\s*{_LAYER}\s*)*)?$"
 
 
 def _csv(value: str | None) -> list[str]:
     return [v.strip() for v in (value or "").split(",") if v.strip()]
 
 
-@router.get("", response_model=ScenariosPublic, responses=responses(404, 422))
+@router.get(
+    "",
+    response_model=ScenariosPublic,
+    summary="List and filter scenarios",
+    responses=responses(404, 422),
+)
 def read_scenarios(
     session: SessionDep,
     *,
-    dataset: Annotated[str | None, Query(description="dataset name")] = None,
-    bag_id: int | None = None,
-    label: Annotated[str | None, Query(description="a SCAND tag or a situation")] = None,
-    robot: Annotated[str | None, Query(examples=["jackal"])] = None,
+    dataset: Annotated[str | None, text_query("dataset name", "demo-campus")] = None,
+    bag_id: Annotated[int | None, id_query("the bag's id")] = None,
+    label: Annotated[str | None, text_query("a SCAND tag or a situation", "Sidewalk")] = None,
+    robot: Annotated[str | None, text_query("jackal or spot", "jackal")] = None,
     planner: Annotated[
-        str | None, Query(description="score filters use this planner's newest config")
+        str | None,
+        text_query("score filters use this planner's newest config", "move_base"),
     ] = None,
-    hausdorff_min: Annotated[float | None, Query(ge=0)] = None,
-    hausdorff_max: Annotated[float | None, Query(ge=0)] = None,
-    compliant: Annotated[bool | None, Query(description="Hausdorff <= 1 m")] = None,
-    limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    hausdorff_min: Annotated[
+        float | None, Query(ge=0, description="metres; needs planner=", examples=[1.0])
+    ] = None,
+    hausdorff_max: Annotated[
+        float | None, Query(ge=0, description="metres; needs planner=", examples=[3.0])
+    ] = None,
+    compliant: Annotated[
+        bool | None, Query(description="Hausdorff <= 1 m; needs planner=", examples=[False])
+    ] = None,
+    limit: Annotated[int, LIMIT] = 50,
+    offset: Annotated[int, OFFSET] = 0,
 ) -> Any:
-    """Scenarios, filtered and paginated; ``count`` is the total before pagination."""
+    """Scenarios, filtered and paginated; ``count`` is the total before pagination. The score
+    filters (``hausdorff_min``, ``hausdorff_max``, ``compliant``) need ``planner`` (422 without
+    it) and use that planner's newest scored configuration; 404 for an unknown dataset."""
     data, count = services.list_scenarios(
         session,
         dataset=dataset,
@@ -50,8 +76,15 @@ def read_scenarios(
     return {"data": data, "count": count}
 
 
-@router.get("/{id}", response_model=ScenarioDetailPublic, responses=responses(404))
-def read_scenario(session: SessionDep, engine: EngineDep, id: int) -> Any:
+@router.get(
+    "/{id}",
+    response_model=ScenarioDetailPublic,
+    summary="One scenario with its scores",
+    responses=responses(404, 422),
+)
+def read_scenario(
+    session: SessionDep, engine: EngineDep, id: Annotated[int, id_path("scenario", 42)]
+) -> Any:
     """One scenario: goal, the human demonstration (robot frame at t) and every stored score."""
     return services.get_scenario(session, engine, id)
 
@@ -59,20 +92,33 @@ def read_scenario(session: SessionDep, engine: EngineDep, id: int) -> Any:
 @router.get(
     "/{id}/bev.png",
     response_class=Response,
+    summary="Bird's-eye view (PNG)",
     responses={
-        200: {"content": {"image/png": {}}, "description": "bird's-eye view"},
+        200: {
+            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+            "description": "bird's-eye view",
+        },
         **responses(404, 422),
     },
 )
 def read_scenario_bev(
     engine: EngineDep,
-    id: int,
+    id: Annotated[int, id_path("scenario", 42)],
     *,
     planners: Annotated[
-        str | None, Query(description="comma-separated planners run now", examples=["move_base"])
+        str | None,
+        Query(
+            description="comma-separated planners, run now (404 for one not installed)",
+            examples=["move_base,cohan"],
+        ),
     ] = None,
     layers: Annotated[
-        str, Query(description="comma-separated: costmap, people, lidar")
+        str,
+        Query(
+            description="comma-separated: costmap, people, lidar (empty: the demonstration only)",
+            pattern=LAYERS_PATTERN,
+            examples=["costmap,people,lidar"],
+        ),
     ] = "costmap,people,lidar",
 ) -> Response:
     """Server-rendered bird's-eye view: demonstration (green), plans, costmap, people, LiDAR."""

@@ -1,13 +1,14 @@
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Path
 
 from server.api import security
 from server.api.admin_models import TokenCreate, TokenCreated, TokenPublic, TokensPublic
 from server.api.deps import AdminDep, SessionDep
-from server.api.errors import ApiError, not_found, responses
+from server.api.errors import BODY, ApiError, not_found, responses
+from server.api.models import NO_NUL
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
 _ADMIN = responses(401, 403)
@@ -26,16 +27,10 @@ def read_tokens(session: SessionDep, _token: AdminDep) -> Any:
 
 
 @router.post(
-    "", response_model=TokenCreated, status_code=201, responses=responses(401, 403, 409, 413, 422)
+    "", response_model=TokenCreated, status_code=201, responses=responses(401, 403, 409, *BODY)
 )
 def create_token(session: SessionDep, _token: AdminDep, body: TokenCreate) -> Any:
     """Create a token; the response holds it this one time. Needs an ``admin`` token."""
-    if body.role not in security.ROLES:
-        raise ApiError(
-            422,
-            f"role: unknown role '{body.role}' (roles: {', '.join(security.ROLES)})",
-            detail=[{"loc": ["body", "role"], "msg": "unknown role"}],
-        )
     try:
         row, token = security.create_token(session, name=body.name, role=body.role)
     except ValueError as exc:
@@ -43,8 +38,13 @@ def create_token(session: SessionDep, _token: AdminDep, body: TokenCreate) -> An
     return {**_public(row), "token": token}
 
 
-@router.delete("/{name}", response_model=TokenPublic, responses=responses(401, 403, 404, 409))
-def revoke_token(session: SessionDep, token: AdminDep, name: str) -> Any:
+TokenName = Annotated[
+    str, Path(pattern=NO_NUL, max_length=200, description="the token's name", examples=["tablet-1"])
+]
+
+
+@router.delete("/{name}", response_model=TokenPublic, responses=responses(401, 403, 404, 409, 422))
+def revoke_token(session: SessionDep, token: AdminDep, name: TokenName) -> Any:
     """Revoke a token by name (kept, marked revoked, refused from now on); needs ``admin``.
     An admin cannot revoke the token it is using (409), so a lab never locks itself out."""
     if name == token.name:
