@@ -19,8 +19,10 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/sidewalk demo  # ends by serving the REST API (Ctrl-C stops it)
 
+# The suite on SQLite, then on a throwaway PostgreSQL (skipped, with a note, where PostgreSQL is
+# not installed); extra pytest arguments: make test ARGS="-k foo".
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	PYTHON=$(BIN)/python bash scripts/test.sh $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

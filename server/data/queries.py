@@ -18,7 +18,7 @@ def dataset_id(session: Session, dataset: str) -> int:
     """The id of ``dataset``; the error lists the known datasets."""
     ds = session.exec(select(Dataset).where(Dataset.name == dataset)).first()
     if ds is None or ds.id is None:
-        names = ", ".join(session.exec(select(Dataset.name)).all()) or "none"
+        names = ", ".join(session.exec(select(Dataset.name).order_by(Dataset.name)).all()) or "none"
         msg = f"no dataset named '{dataset}' (datasets: {names}); run `sidewalk ingest` first"
         raise LookupError(msg)
     return ds.id

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.conftest import _reset_caches
+from tests.conftest import _reset_caches, isolated_database
 
 
 @dataclass
@@ -29,9 +29,8 @@ def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Env]:
 
     tmp = tmp_path_factory.mktemp("api")
     home = tmp / "home"
-    with pytest.MonkeyPatch.context() as mp:
+    with pytest.MonkeyPatch.context() as mp, isolated_database(mp):
         mp.setenv("SIDEWALK_HOME", str(home))
-        mp.delenv("SIDEWALK_DATABASE_URL", raising=False)
         for var in ("HOST", "PORT", "CORS_ORIGINS", "MAX_BODY_BYTES"):
             mp.delenv(f"SIDEWALK_API_{var}", raising=False)
         _reset_caches()
@@ -57,6 +56,8 @@ def make_client(**settings: object) -> TestClient:
     from server.api.config import ApiSettings
     from server.api.main import create_app
 
+    # The job runner only where a test asks for it: a queued job then stays queued.
+    settings.setdefault("run_jobs", False)
     return TestClient(create_app(ApiSettings(**settings)))
 
 

@@ -9,7 +9,7 @@ from sqlmodel import Session, select
 
 from server.data.ingest import ingest_paths
 from server.db.models import PlannerConfig, Score
-from server.eval.evaluate import EvaluateError, PlannerSpec, evaluate
+from server.eval.evaluate import EvaluateError, PlannerSpec, evaluate, store_scores
 from server.eval.results import load_scores, summary_table
 from tests.data.test_ingest import lidar_bag
 
@@ -71,3 +71,21 @@ def test_summary_splits_tags_and_situations(engine, home: Path, dataset: str) ->
 def test_unknown_dataset(engine, home: Path) -> None:
     with pytest.raises(EvaluateError, match="no dataset named 'x'"):
         evaluate("x", [PlannerSpec("straight_line")], engine=engine, home=home)
+
+
+def test_store_scores_counts_only_the_new_rows(engine, home: Path, dataset: str) -> None:
+    """Job progress adds up these counts; on PostgreSQL they rely on the engine keeping the
+    driver's rowcount for INSERT (SQLAlchemy reports -1 otherwise)."""
+    [o] = evaluate(dataset, [PlannerSpec("straight_line")], engine=engine, home=home)
+    with Session(engine) as s:
+        rows = [
+            r.model_dump(exclude={"id", "planner_config_id", "created_at"})
+            for r in s.exec(select(Score).order_by(Score.scenario_id)).all()
+        ]
+        for row in s.exec(select(Score).where(Score.scenario_id % 2 == 0)).all():
+            s.delete(row)
+        s.commit()
+    assert store_scores(engine, o.planner_config_id, rows) == sum(
+        r["scenario_id"] % 2 == 0 for r in rows
+    )
+    assert store_scores(engine, o.planner_config_id, rows) == 0

@@ -9,20 +9,23 @@ Dataset ``lab``: 1 lab-family bag (out of distribution).
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
 import pytest
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Engine, make_url
 
 from server.learn.bev import BEVConfig
 from server.learn.train import TrainConfig
+from tests.conftest import ON_POSTGRES, create_database, drop_database
 
 # Tiny and single-threaded: a few tenths of a second per model, bit-identical reruns.
 TINY_BEV = BEVConfig(resolution_m=0.2)
 TINY = TrainConfig(epochs=3, width=8, batch_size=32, bev=TINY_BEV, num_threads=1)
 
-_PREPARED: dict[str, Path] = {}
+_PREPARED: dict[str, Path] = {}  # "root": the prepared home
+_PREPARED_URL: dict[str, str] = {}  # "url": its database
 
 
 def prepared_root(factory: pytest.TempPathFactory) -> Path:
@@ -59,16 +62,27 @@ def prepared_root(factory: pytest.TempPathFactory) -> Path:
         first_id=50,
     )
     root.mkdir()
-    url = f"sqlite:///{root / 'sidewalk.db'}"
+    # On PostgreSQL the prepared data is a database each test gets a copy of (a template).
+    url = create_database() if ON_POSTGRES else f"sqlite:///{root / 'sidewalk.db'}"
+    _PREPARED_URL["url"] = url
     migrate.upgrade(url=url)
     engine = make_engine(url)
     for paths, name in ((campus, "campus"), (lab, "lab")):
         outcomes = ingest_paths(paths, name, engine=engine, home=root)
         assert all(o.status == "ingested" for o in outcomes), [o.message for o in outcomes]
         evaluate(name, [PlannerSpec("move_base")], engine=engine, home=root)
-    engine.dispose()  # closes the WAL, so a file copy is a complete database
+    # Closes the WAL, so a file copy is a complete database; on PostgreSQL, a template must
+    # have no connection when it is copied.
+    engine.dispose()
     _PREPARED["root"] = root
     return root
+
+
+def drop_prepared() -> None:
+    """Drop the prepared PostgreSQL database (at the end of the session)."""
+    url = _PREPARED_URL.pop("url", None)
+    if ON_POSTGRES and url is not None:
+        drop_database(url)
 
 
 def engine_on_copy(home: Path, root: Path) -> Engine:
@@ -76,4 +90,11 @@ def engine_on_copy(home: Path, root: Path) -> Engine:
     from server.db.engine import get_engine
 
     shutil.copytree(root, home)
+    if ON_POSTGRES:
+        # Replace the test's empty database (same name, so the home fixture still drops it).
+        url = os.environ["SIDEWALK_DATABASE_URL"]
+        drop_database(url)
+        create_database(
+            template=make_url(_PREPARED_URL["url"]).database, name=make_url(url).database
+        )
     return get_engine()

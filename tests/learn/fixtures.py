@@ -9,13 +9,14 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.learn import engine_on_copy, prepared_root
+from tests.learn import drop_prepared, engine_on_copy, prepared_root
 
 
 @pytest.fixture(scope="session")
-def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def learn_root(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """The prepared campus + lab home, built once per session."""
-    return prepared_root(tmp_path_factory)
+    yield prepared_root(tmp_path_factory)
+    drop_prepared()
 
 
 @pytest.fixture
