@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import BaseModel, Field
 
 from server.settings import DEFAULT_ANNOTATION_TAGS
+
+if TYPE_CHECKING:
+    from server.jobs.runner import RunnerConfig
 
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 
@@ -66,3 +70,15 @@ class ApiSettings(BaseModel):
             return ipaddress.ip_address(host).is_loopback
         except ValueError:
             return False
+
+    def runner_config(self) -> RunnerConfig:
+        """The job runner's configuration (``SIDEWALK_JOBS_*``)."""
+        from server.jobs.runner import RunnerConfig
+
+        return RunnerConfig(
+            max_concurrent=self.jobs_max_concurrent,
+            workers=self.jobs_workers,
+            scheduler=self.jobs_scheduler,
+            stale_s=self.jobs_stale_s,
+            heartbeat_s=min(2.0, self.jobs_stale_s / 3),
+        )

@@ -100,20 +100,10 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     runner = None
     if settings.run_jobs:
         from server.db.engine import get_engine
-        from server.jobs.runner import JobRunner, RunnerConfig
+        from server.jobs.runner import JobRunner
         from server.settings import get_settings
 
-        runner = JobRunner(
-            get_engine(),
-            get_settings().home,
-            RunnerConfig(
-                max_concurrent=settings.jobs_max_concurrent,
-                workers=settings.jobs_workers,
-                scheduler=settings.jobs_scheduler,
-                stale_s=settings.jobs_stale_s,
-                heartbeat_s=min(2.0, settings.jobs_stale_s / 3),
-            ),
-        )
+        runner = JobRunner(get_engine(), get_settings().home, settings.runner_config())
         runner.start()
     app.state.runner = runner
     try:

@@ -6,7 +6,8 @@ import json
 import math
 import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -454,3 +455,16 @@ def require_rows(rows: Sequence[ScoreRow], dataset: str) -> None:
             f"dataset '{dataset}' has no scores for these planners: run "
             f"`sidewalk evaluate --dataset {dataset}` first",
         )
+
+
+@contextmanager
+def job_request_errors() -> Iterator[None]:
+    """A job that cannot be queued: 422 (bad request) or 429 (queue full, retry later)."""
+    from server.jobs import store
+
+    try:
+        yield
+    except store.JobError as exc:
+        raise ApiError(422, str(exc)) from exc
+    except store.QueueFullError as exc:
+        raise ApiError(429, str(exc), headers={"Retry-After": "30"}) from exc

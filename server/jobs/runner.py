@@ -44,19 +44,6 @@ class RunnerConfig:
     poll_s: float = 0.5  # s between looks for new jobs
     chunk: int = JOB_CHUNK  # scenarios per work item
 
-    @classmethod
-    def from_settings(cls) -> RunnerConfig:
-        from server.settings import get_settings
-
-        s = get_settings()
-        return cls(
-            max_concurrent=s.jobs_max_concurrent,
-            workers=s.job_workers,
-            scheduler=s.jobs_scheduler,
-            stale_s=s.jobs_stale_s,
-            heartbeat_s=min(2.0, s.jobs_stale_s / 3),
-        )
-
 
 class _Stopped(Exception):
     pass

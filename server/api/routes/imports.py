@@ -4,6 +4,7 @@ from typing import Any
 
 from fastapi import APIRouter
 
+from server.api import services
 from server.api.admin_models import DataRootsPublic, ImportCreate, JobPublic
 from server.api.deps import AdminDep, ApiSettingsDep, SessionDep
 from server.api.errors import BODY, ApiError, responses
@@ -44,7 +45,7 @@ def import_bags(
         raise ApiError(422, f"path: {exc}") from exc
     if path.is_file() and path.suffix != ".bag":
         raise ApiError(422, f"path: '{body.path}' is not a .bag file or a folder")
-    try:
+    with services.job_request_errors():
         job = store.create_ingest_job(
             session,
             [path],
@@ -52,8 +53,4 @@ def import_bags(
             created_by=token.name,
             max_queued=settings.jobs_max_queued,
         )
-    except store.JobError as exc:
-        raise ApiError(422, str(exc)) from exc
-    except store.QueueFullError as exc:
-        raise ApiError(429, str(exc), headers={"Retry-After": "30"}) from exc
     return store.job_view(job, synthetic=store.job_synthetic(session, job))

@@ -53,7 +53,7 @@ def create_job(
                 detail=[{"loc": ["body", "planners", k, "name"], "msg": "unknown planner"}],
             )
     configs = [services.build_planner(p.name, p.params).config for p in body.planners]
-    try:
+    with services.job_request_errors():
         job = store.create_evaluate_job(
             session,
             body.dataset,
@@ -62,10 +62,6 @@ def create_job(
             created_by=token.name,
             max_queued=settings.jobs_max_queued,
         )
-    except store.JobError as exc:
-        raise ApiError(422, str(exc)) from exc
-    except store.QueueFullError as exc:
-        raise ApiError(429, str(exc), headers={"Retry-After": "30"}) from exc
     assert job.id is not None
     return _view(session, job.id)
 
