@@ -489,9 +489,12 @@ def evaluate_with_progress(
                 tasks[name] = prog.add_task(f"evaluate {name} on {dataset}", total=max(total, 1))
             prog.update(tasks[name], completed=done if total else 1)
 
-        return evaluate(
-            dataset, specs, engine=engine, home=home, executor=executor, progress=on_progress
-        )
+        try:
+            return evaluate(
+                dataset, specs, engine=engine, home=home, executor=executor, progress=on_progress
+            )
+        finally:
+            executor.close()
 
 
 def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:

@@ -176,12 +176,28 @@ def evaluate(
 ) -> list[EvalOutcome]:
     """Score every scenario of ``dataset`` with each planner; returns one outcome per planner.
 
-    ``executor`` defaults to a local pool of ``jobs`` processes. ``progress(name, done,
+    ``executor`` defaults to a local pool of ``jobs`` processes (closed at the end; one passed
+    in is the caller's to close). ``progress(name, done,
     total)`` follows each planner; ``on_stored(n)`` gets the number of new scores after each
     stored chunk; ``should_stop()`` is polled between chunks (a cancel), after which the
     outcome says ``stopped`` and what was stored stays stored.
     """
-    executor = executor or make_executor(workers=jobs)
+    if executor is None:
+        owned = make_executor(workers=jobs)
+        try:
+            return evaluate(
+                dataset,
+                planners,
+                engine=engine,
+                home=home,
+                executor=owned,
+                chunk=chunk,
+                progress=progress,
+                on_stored=on_stored,
+                should_stop=should_stop,
+            )
+        finally:
+            owned.close()
     stop = should_stop or _never
     outcomes = []
     with Session(engine) as session:

@@ -43,6 +43,9 @@ class Executor(Protocol):
         self, fn: Callable[[T], R], items: Iterable[T], should_stop: Callable[[], bool]
     ) -> Iterator[R]: ...
 
+    def close(self) -> None:
+        """Release processes or connections kept between calls."""
+
 
 class InlineExecutor:
     """In the calling process, one item after the other (``--jobs 1``)."""
@@ -57,13 +60,18 @@ class InlineExecutor:
                 return
             yield fn(item)
 
+    def close(self) -> None:
+        pass
+
 
 class LocalExecutor:
     """A pool of ``workers`` processes on this machine (the default).
 
     At most ``2 × workers`` items are in flight, so a cancel only waits for the items being
     computed, never for a long queue. Processes come from ``forkserver`` because the API
-    server forks from a multi-threaded process, where plain ``fork`` can deadlock.
+    server forks from a multi-threaded process, where plain ``fork`` can deadlock; they are
+    kept from one call to the next (one per planner of an evaluation) until :meth:`close`, as
+    starting them (imports, numba's cache) costs seconds.
     """
 
     name = "local"
@@ -74,16 +82,24 @@ class LocalExecutor:
             raise ValueError(msg)
         self.workers = workers
         self.start_method = start_method
+        self._pool: ProcessPoolExecutor | None = None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
     def map_unordered(
         self, fn: Callable[[T], R], items: Iterable[T], should_stop: Callable[[], bool]
     ) -> Iterator[R]:
         from concurrent.futures.process import BrokenProcessPool
 
-        ctx = multiprocessing.get_context(self.start_method)
-        pool = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=ctx, initializer=one_thread_per_worker
-        )
+        if self._pool is None:
+            ctx = multiprocessing.get_context(self.start_method)
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=ctx, initializer=one_thread_per_worker
+            )
+        pool = self._pool
         pending: set[Future[R]] = set()
         todo = iter(items)
         try:
@@ -103,12 +119,13 @@ class LocalExecutor:
                     try:
                         yield fut.result()
                     except BrokenProcessPool as exc:
+                        self._pool = None  # unusable: the next call starts a fresh one
+                        pool.shutdown(wait=False, cancel_futures=True)
                         msg = f"a worker process died ({exc}); rerun to resume"
                         raise ExecutorError(msg) from exc
         finally:
-            for fut in pending:
+            for fut in pending:  # the caller stopped early: what has not started never will
                 fut.cancel()
-            pool.shutdown(wait=True, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -153,6 +170,9 @@ class DaskExecutor:
                 client.cancel(futures)
         finally:
             client.close()
+
+    def close(self) -> None:
+        pass  # one client per call: nothing is kept
 
 
 def make_executor(*, workers: int = 1, scheduler: str | None = None) -> Any:

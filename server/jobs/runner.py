@@ -221,16 +221,19 @@ class JobRunner:
             self._set(job_id, n_done=base + produced)
 
         executor = make_executor(workers=self.config.workers, scheduler=self.config.scheduler)
-        outcomes = evaluate(
-            params["dataset"],
-            specs,
-            engine=self.engine,
-            home=self.home,
-            executor=executor,
-            chunk=self.config.chunk,
-            on_stored=on_stored,
-            should_stop=should_stop,
-        )
+        try:
+            outcomes = evaluate(
+                params["dataset"],
+                specs,
+                engine=self.engine,
+                home=self.home,
+                executor=executor,
+                chunk=self.config.chunk,
+                on_stored=on_stored,
+                should_stop=should_stop,
+            )
+        finally:
+            executor.close()
         with Session(self.engine) as session:
             job = session.get(Job, job_id)
             assert job is not None

@@ -86,7 +86,12 @@ def clear(engine) -> None:
 def test_dask_local_and_inline_give_identical_scores(engine, home, dataset, cluster) -> None:
     runs = {}
     for executor in (DaskExecutor(cluster), LocalExecutor(2), InlineExecutor()):
-        outcomes = evaluate(dataset, SPECS, engine=engine, home=home, executor=executor, chunk=8)
+        try:
+            outcomes = evaluate(
+                dataset, SPECS, engine=engine, home=home, executor=executor, chunk=8
+            )
+        finally:
+            executor.close()
         assert all(o.n_scored > 0 and not o.stopped for o in outcomes)
         runs[executor.name] = snapshot(engine)
         clear(engine)
