@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol, TypeVar
@@ -68,15 +69,16 @@ class LocalExecutor:
     """A pool of ``workers`` processes on this machine (the default).
 
     At most ``2 × workers`` items are in flight, so a cancel only waits for the items being
-    computed, never for a long queue. Processes come from ``forkserver`` because the API
-    server forks from a multi-threaded process, where plain ``fork`` can deadlock; they are
-    kept from one call to the next (one per planner of an evaluation) until :meth:`close`, as
-    starting them (imports, numba's cache) costs seconds.
+    computed, never for a long queue. Processes are forked where only one thread runs (the
+    CLI, a user's script: fast, and no re-import of ``__main__``), and come from a
+    ``forkserver`` with the planners preloaded where threads run (the API server), as forking
+    a multi-threaded process can deadlock. They are kept from one call to the next (one per
+    planner of an evaluation) until :meth:`close`, as starting them costs seconds.
     """
 
     name = "local"
 
-    def __init__(self, workers: int, *, start_method: str = "forkserver") -> None:
+    def __init__(self, workers: int, *, start_method: str | None = None) -> None:
         if workers < 1:
             msg = f"workers must be ≥ 1, got {workers}"
             raise ValueError(msg)
@@ -95,7 +97,12 @@ class LocalExecutor:
         from concurrent.futures.process import BrokenProcessPool
 
         if self._pool is None:
-            ctx = multiprocessing.get_context(self.start_method)
+            method = self.start_method or (
+                "fork" if threading.active_count() == 1 else "forkserver"
+            )
+            ctx = multiprocessing.get_context(method)
+            if method == "forkserver":
+                ctx.set_forkserver_preload(["server.eval.evaluate"])
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=ctx, initializer=one_thread_per_worker
             )

@@ -150,8 +150,9 @@ def test_a_killed_worker_process_is_retried_without_losing_scores(engine, home, 
     try:
         until(lambda: job(engine, job_id).n_done >= 2, what="first scores")
         me = psutil.Process()
-        # forkserver: our child is the fork server, its children are the pool's workers.
-        workers = [g for c in me.children() for g in c.children()]
+        # The runner's thread makes the pool use a forkserver: our child is the fork server,
+        # its children are the pool's workers (forked pools' workers are our children).
+        workers = [g for c in me.children() for g in c.children()] or me.children()
         assert workers, "no worker processes found"
         os.kill(workers[0].pid, signal.SIGKILL)
         until(lambda: job(engine, job_id).status in ("done", "failed"), what="done")
