@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import ConfigDict, StringConstraints
 from sqlmodel import Field, SQLModel
 
 from server.api.models import NO_NUL
+from server.api.security import Role
+from server.db.models import JobKind, JobStatus
 
-JobStatus = Literal["queued", "running", "cancelling", "cancelled", "done", "failed"]
-JobKind = Literal["evaluate", "ingest"]
-Role = Literal["viewer", "experimenter", "admin"]
 Text = Annotated[str, StringConstraints(pattern=NO_NUL, min_length=1, max_length=200)]
 
 _JOB_EXAMPLE: dict[str, Any] = {
@@ -87,7 +86,7 @@ class JobPublic(SQLModel):
     """A job and its progress; ``n_*`` count scenarios × planner configs (bags for ingest)."""
 
     id: int = Field(schema_extra=_ex("id"))
-    kind: Literal["evaluate", "ingest"] = Field(schema_extra=_ex("kind"))
+    kind: JobKind = Field(schema_extra=_ex("kind"))
     status: JobStatus = Field(schema_extra=_ex("status"))
     params: dict[str, Any] = Field(schema_extra=_ex("params"))
     n_total: int = Field(schema_extra=_ex("n_total"))

@@ -12,12 +12,14 @@ import hashlib
 import hmac
 import secrets
 from datetime import UTC, datetime
+from typing import Literal, get_args
 
 from sqlmodel import Session, select
 
 from server.db.models import ApiToken
 
-ROLES = ("viewer", "experimenter", "admin")
+Role = Literal["viewer", "experimenter", "admin"]
+ROLES: tuple[str, ...] = get_args(Role)
 WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 
 

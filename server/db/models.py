@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, Literal, get_args
 
 from sqlalchemy import JSON, BigInteger, Column, Index, UniqueConstraint
 from sqlmodel import Field, SQLModel
@@ -212,7 +212,9 @@ class Annotation(SQLModel, table=True):
     updated_at: datetime = Field(default_factory=_now)
 
 
-JOB_STATES = ("queued", "running", "cancelling", "cancelled", "done", "failed")
+JobStatus = Literal["queued", "running", "cancelling", "cancelled", "done", "failed"]
+JobKind = Literal["evaluate", "ingest"]
+JOB_STATES: tuple[str, ...] = get_args(JobStatus)
 JOB_FINAL_STATES = frozenset({"cancelled", "done", "failed"})
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,3 +96,14 @@ def assert_error(resp, status: int, code: str) -> dict:  # noqa: ANN001
     assert body["error"]["code"] == code
     assert isinstance(body["error"]["message"], str) and body["error"]["message"]
     return body["error"]
+
+
+def wait_for(client: TestClient, job_id: int, states: set[str], timeout_s: float = 120) -> dict:
+    """The job once its status is one of ``states`` (polling GET /jobs/{id})."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/jobs/{job_id}").json()
+        if job["status"] in states:
+            return job
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} still {job['status']} after {timeout_s} s: {job}")

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import os
 import shutil
-import time
 from pathlib import Path
 
 import pytest
 
-from tests.api.conftest import Env, assert_error, auth, make_client
+from tests.api.conftest import Env, assert_error, auth, make_client, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -116,10 +115,7 @@ def test_import_runs_as_a_job_and_the_bags_appear(env, tokens, roots) -> None:
         assert r.status_code == 202, r.text
         job = r.json()
         assert job["kind"] == "ingest" and job["n_total"] == 1
-        deadline = time.monotonic() + 120
-        while job["status"] not in ("done", "failed") and time.monotonic() < deadline:
-            time.sleep(0.2)
-            job = c.get(f"/jobs/{job['id']}").json()
+        job = wait_for(c, job["id"], {"done", "failed"})
         assert job["status"] == "done", job
         [bag] = job["result"]["bags"]
         assert bag["status"] == "ingested" and bag["n_scenarios"] > 0
@@ -132,7 +128,5 @@ def test_import_runs_as_a_job_and_the_bags_appear(env, tokens, roots) -> None:
             json={"path": "campus", "dataset": "imported"},
             headers=auth(tokens["admin"]),
         ).json()
-        while again["status"] not in ("done", "failed") and time.monotonic() < deadline:
-            time.sleep(0.2)
-            again = c.get(f"/jobs/{again['id']}").json()
+        again = wait_for(c, again["id"], {"done", "failed"})
         assert again["result"]["bags"][0]["status"] == "skipped"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Iterator
 
 import pytest
@@ -11,7 +10,7 @@ from fastapi.testclient import TestClient
 from sqlmodel import Session, col, func, select
 
 from server.db.models import Job, Score
-from tests.api.conftest import Env, assert_error, auth, make_client
+from tests.api.conftest import Env, assert_error, auth, make_client, wait_for
 
 
 @pytest.fixture
@@ -19,16 +18,6 @@ def jclient(env: Env) -> Iterator[TestClient]:
     """An app whose job runner runs in-process (one worker), as ``sidewalk serve`` does."""
     with make_client(run_jobs=True, jobs_workers=1, jobs_stale_s=3.0) as c:
         yield c
-
-
-def wait_for(client: TestClient, job_id: int, states: set[str], timeout_s: float = 120) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/jobs/{job_id}").json()
-        if job["status"] in states:
-            return job
-        time.sleep(0.1)
-    raise AssertionError(f"job {job_id} still {job['status']} after {timeout_s} s: {job}")
 
 
 def n_scores(env: Env, pc_id: int) -> tuple[int, int]:

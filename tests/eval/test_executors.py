@@ -3,7 +3,6 @@ the local process pool and the inline executor; an unreachable cluster is a clea
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 import time
@@ -17,15 +16,10 @@ from server.db.models import Score
 from server.eval.evaluate import PlannerSpec, evaluate, store_scores
 from server.eval.executors import DaskExecutor, ExecutorError, InlineExecutor, LocalExecutor
 from tests.jobs.conftest import dataset, job_bags  # noqa: F401  (fixtures)
+from tests.utils.net import free_port
 
 DASK = Path(sys.executable).with_name("dask")
 SPECS = [PlannerSpec("move_base"), PlannerSpec("move_base_social")]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -17,14 +16,9 @@ import pytest
 from sqlmodel import Session, select
 
 from server.db.models import Job, Score
+from tests.utils.net import free_port
 
 SIDEWALK = Path(sys.executable).with_name("sidewalk")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start_server(home: Path, port: int) -> subprocess.Popen:

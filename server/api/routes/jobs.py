@@ -12,11 +12,11 @@ from fastapi.sse import EventSourceResponse
 from sqlmodel import Session
 
 from server.api import services
-from server.api.admin_models import EvaluateJobCreate, JobKind, JobPublic, JobsPublic, JobStatus
+from server.api.admin_models import EvaluateJobCreate, JobPublic, JobsPublic
 from server.api.deps import AdminDep, ApiSettingsDep, EngineDep, SessionDep
 from server.api.errors import BODY, ApiError, not_found, responses
 from server.api.models import CompliancePublic, id_path
-from server.db.models import JOB_FINAL_STATES
+from server.db.models import JOB_FINAL_STATES, Job, JobKind, JobStatus
 from server.jobs import store
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -24,11 +24,15 @@ _WRITE = responses(401, 403, 404, 409, 429, *BODY)
 JobId = Annotated[int, id_path("job", 7)]
 
 
-def _view(session: Session, job_id: int) -> dict[str, Any]:
+def _job(session: Session, job_id: int) -> Job:
     try:
-        job = store.get_job(session, job_id)
+        return store.get_job(session, job_id)
     except LookupError as exc:
         raise not_found(str(exc)) from exc
+
+
+def _view(session: Session, job_id: int) -> dict[str, Any]:
+    job = _job(session, job_id)
     return store.job_view(job, synthetic=store.job_synthetic(session, job))
 
 
@@ -109,10 +113,7 @@ def read_job_results(session: SessionDep, engine: EngineDep, id: JobId) -> Any:
     so far (complete once the job is ``done``); CSV/Parquet exports are under ``/results``."""
     from server.eval.results import load_scores
 
-    try:
-        job = store.get_job(session, id)
-    except LookupError as exc:
-        raise not_found(str(exc)) from exc
+    job = _job(session, id)
     if job.kind != "evaluate":
         raise ApiError(422, f"job {id} is an {job.kind} job; it has no scores")
     pc_ids = [int(c["planner_config_id"]) for c in (job.result or {}).get("planner_configs", [])]
