@@ -49,6 +49,7 @@ SIDEWALK = Path(sys.executable).with_name("sidewalk")
 RUN = secrets.token_hex(3)  # unique names, so a persistent SIDEWALK_DATABASE_URL works too
 DATASET = f"load-{RUN}"
 TOKEN_NAME = f"bench-load-{RUN}"
+API = "/api/v1"  # both servers answer the REST paths under the same prefix
 TAGS = ["cuts_corner"]
 
 
@@ -77,12 +78,12 @@ def reference_app(payload_file: Path, token: str) -> Any:
     def healthz() -> dict[str, str]:
         return {"status": "ok"}
 
-    @app.get("/scenarios")
+    @app.get(f"{API}/scenarios")
     def scenarios(dataset: str | None = None, limit: int = Query(50, ge=1, le=500)) -> Response:
         del dataset, limit  # parsed and validated like ours, then the stored answer
         return Response(content=body, media_type="application/json")
 
-    @app.post("/annotations", status_code=201)
+    @app.post(f"{API}/annotations", status_code=201)
     def create(a: AnnotationIn, authorization: str = Header("")) -> dict[str, Any]:
         if authorization != f"Bearer {token}":
             raise HTTPException(401, "bad token")
@@ -91,7 +92,7 @@ def reference_app(payload_file: Path, token: str) -> Any:
             stored.append(row)
         return row
 
-    @app.get("/annotations")
+    @app.get(f"{API}/annotations")
     def annotations(limit: int = 50) -> dict[str, Any]:
         with lock:
             return {"data": stored[-limit:][::-1], "count": len(stored)}
@@ -133,12 +134,12 @@ def prepare(home: Path, seconds: float) -> tuple[str, list[int], int, str]:
     get_engine.cache_clear()
     from sqlmodel import Session, select
 
-    from server.api.security import create_token
     from server.data.ingest import ingest_paths
     from server.db import migrate
     from server.db.models import Bag, Dataset, Scenario
     from server.eval.evaluate import PlannerSpec, evaluate
     from server.sim.generate import generate
+    from server.usecases.tokens import create_token
 
     migrate.upgrade()
     engine = get_engine()
@@ -211,7 +212,7 @@ async def run_round(
     import httpx
 
     out = Round()
-    get_url = f"/scenarios?dataset={DATASET}&limit=50"
+    get_url = f"{API}/scenarios?dataset={DATASET}&limit=50"
     headers = {"Authorization": f"Bearer {token}"}
     per_client = None if requests is None else -(-requests // clients)
     start_evt = asyncio.Event()
@@ -234,7 +235,7 @@ async def run_round(
                 try:
                     if write:
                         body = {"scenario_id": rng.choice(scenario_ids), "tags": TAGS, "note": note}
-                        r = await http.post("/annotations", json=body, headers=headers)
+                        r = await http.post(f"{API}/annotations", json=body, headers=headers)
                     else:
                         r = await http.get(get_url)
                     dt = time.perf_counter() - t0
@@ -276,9 +277,8 @@ def count_back_ours(base: str, engine_url: str, tag_prefix: str) -> tuple[int, l
     from server.db.engine import get_engine
     from server.db.models import Annotation
 
-    api_count = httpx.get(f"{base}/annotations?author={TOKEN_NAME}&limit=1", timeout=60).json()[
-        "count"
-    ]
+    url = f"{base}{API}/annotations?author={TOKEN_NAME}&limit=1"
+    api_count = httpx.get(url, timeout=60).json()["count"]
     with Session(get_engine(engine_url)) as s:
         notes = list(
             s.exec(
@@ -293,7 +293,7 @@ def count_back_ours(base: str, engine_url: str, tag_prefix: str) -> tuple[int, l
 def count_back_ref(base: str) -> tuple[int, list[str]]:
     import httpx
 
-    api_count = httpx.get(f"{base}/annotations?limit=1", timeout=60).json()["count"]
+    api_count = httpx.get(f"{base}{API}/annotations?limit=1", timeout=60).json()["count"]
     return api_count, httpx.get(f"{base}/_notes", timeout=60).json()
 
 
@@ -359,7 +359,7 @@ def main() -> None:
             )
         )
         ours = f"http://127.0.0.1:{ours_port}"
-        r = httpx.get(f"{ours}/scenarios?dataset={DATASET}&limit=50", timeout=60)
+        r = httpx.get(f"{ours}{API}/scenarios?dataset={DATASET}&limit=50", timeout=60)
         r.raise_for_status()
         payload = home / "scenarios-payload.json"
         payload.write_bytes(r.content)

@@ -68,8 +68,9 @@ def view(sc: Any) -> tuple[float, float, float]:
 
 
 def layers_of(plans: Mapping[str, Any]) -> tuple[Any, list[Any]]:
-    costmap = next((p.layers["costmap"] for p in plans.values() if "costmap" in p.layers), None)
-    people = next((list(p.layers["people"]) for p in plans.values() if "people" in p.layers), [])
+    costmap = next((p.layers.costmap for p in plans.values() if p.layers.costmap is not None), None)
+    found = (p.layers.people for p in plans.values() if p.layers.people is not None)
+    people = list(next(found, ()))
     return costmap, people
 
 
@@ -263,7 +264,7 @@ def main() -> None:
         from server.db import migrate
         from server.db.models import Scenario
         from server.eval.bev import render_bev
-        from server.eval.evaluate import score_path
+        from server.eval.evaluate import score_plan
         from server.planners.registry import make_planner
 
         migrate.upgrade()
@@ -277,7 +278,7 @@ def main() -> None:
         scs = [load_scenario(engine, i, with_scans=True) for i in ids]
         plans = [{k: p.plan(sc) for k, p in planners.items()} for sc in scs]
         scores = [
-            {k: float(score_path(r.path_robot, sc.demo_robot)["hausdorff"]) for k, r in pl.items()}
+            {k: float(score_plan(r, sc.demo_robot)["hausdorff"]) for k, r in pl.items()}
             for sc, pl in zip(scs, plans, strict=True)
         ]
         n_people = [len(layers_of(pl)[1]) for pl in plans]
@@ -327,16 +328,13 @@ def main() -> None:
         with TestClient(create_app()) as client:
 
             def endpoint(i: int) -> None:
-                r = client.get(f"/scenarios/{ids[i]}/bev.png?{query}")
+                r = client.get(f"/api/v1/scenarios/{ids[i]}/bev.png?{query}")
                 assert r.status_code == 200 and r.content[:4] == b"\x89PNG", r.text[:300]
 
             def direct(i: int) -> None:
                 sc = load_scenario(engine, ids[i], with_scans=True)
                 pl = {k: p.plan(sc) for k, p in planners.items()}
-                sco = {
-                    k: float(score_path(r.path_robot, sc.demo_robot)["hausdorff"])
-                    for k, r in pl.items()
-                }
+                sco = {k: float(score_plan(r, sc.demo_robot)["hausdorff"]) for k, r in pl.items()}
                 render_bev(sc, pl, png, scores=sco)
                 png.read_bytes()
 

@@ -1,7 +1,9 @@
 """Ingest throughput on a >= 1 GB generated bag vs iterating its raw messages with rosbags.
 
-Each measurement runs in a fresh subprocess so its peak RSS is its own. Prints MB/s for both,
-their ratio (goal >= 0.5) and peak RSS, medians over ``--repeats``.
+Each measurement runs in a fresh subprocess so its peak RSS is its own; reference and ours
+alternate, so both see the same machine load. Prints seconds, MB/s, CPU seconds (all threads)
+and peak RSS for both, medians over ``--repeats``, and their throughput ratio (goal >= 0.5):
+the ratio of the medians and the median of the per-pair ratios.
 
     .venv/bin/python bench/bench_ingest.py [--gb 1.0] [--repeats 3]
 """
@@ -27,13 +29,16 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 path = Path(sys.argv[1]); topics = set(json.loads(sys.argv[2]))
 t0 = time.perf_counter(); n = 0; nbytes = 0
+r0 = resource.getrusage(resource.RUSAGE_SELF)
 with AnyReader([path]) as reader:
     conns = [c for c in reader.connections if c.topic in topics]
     for _c, _t, raw in reader.messages(connections=conns):
         n += 1; nbytes += len(raw)
 dt = time.perf_counter() - t0
+r = resource.getrusage(resource.RUSAGE_SELF)
 print(json.dumps({"seconds": dt, "messages": n, "payload_bytes": nbytes,
-                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "cpu_s": r.ru_utime + r.ru_stime - r0.ru_utime - r0.ru_stime,
+                  "rss_mb": r.ru_maxrss / 1024}))
 """
 
 OURS = r"""
@@ -48,11 +53,14 @@ home.mkdir(parents=True, exist_ok=True)
 migrate.upgrade(url=url)
 engine = make_engine(url)
 t0 = time.perf_counter()
+r0 = resource.getrusage(resource.RUSAGE_SELF)
 o = ingest_bag(Path(sys.argv[1]), "bench", engine=engine, arrays_root=home / "arrays", home=home)
 dt = time.perf_counter() - t0
+r = resource.getrusage(resource.RUSAGE_SELF)
 assert o.status == "ingested", o.message
 print(json.dumps({"seconds": dt, "scenarios": o.n_scenarios,
-                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "cpu_s": r.ru_utime + r.ru_stime - r0.ru_utime - r0.ru_stime,
+                  "rss_mb": r.ru_maxrss / 1024}))
 """
 
 
@@ -127,21 +135,30 @@ def main() -> None:
             ours.append(run_py(OURS, str(bag), tmp))
     ref_s = statistics.median(r["seconds"] for r in ref)
     our_s = statistics.median(r["seconds"] for r in ours)
+    paired = statistics.median(r["seconds"] / o["seconds"] for r, o in zip(ref, ours, strict=True))
     print(
         f"bag: {bag.name}, {size_mb:.0f} MB, {ours[0]['scenarios']} scenarios; "
         f"median of {args.repeats}"
     )
-    print("| what | seconds | MB/s | peak RSS (MB) |")
-    print("|---|---|---|---|")
+    print("| what | seconds | MB/s | CPU s | peak RSS (MB) |")
+    print("|---|---|---|---|---|")
+    for name, runs, secs in (
+        ("rosbags raw iteration (reference)", ref, ref_s),
+        ("sidewalk ingest (ours)", ours, our_s),
+    ):
+        cpu = statistics.median(r["cpu_s"] for r in runs)
+        rss = statistics.median(r["rss_mb"] for r in runs)
+        print(f"| {name} | {secs:.2f} | {size_mb / secs:.0f} | {cpu:.2f} | {rss:.0f} |")
     print(
-        f"| rosbags raw iteration (reference) | {ref_s:.2f} | {size_mb / ref_s:.0f} | "
-        f"{statistics.median(r['rss_mb'] for r in ref):.0f} |"
+        f"ratio ours/reference throughput: {ref_s / our_s:.2f} (medians), "
+        f"{paired:.2f} (median of per-pair ratios); goal >= 0.5"
     )
     print(
-        f"| sidewalk ingest (ours) | {our_s:.2f} | {size_mb / our_s:.0f} | "
-        f"{statistics.median(r['rss_mb'] for r in ours):.0f} |"
+        "per pair (reference s, ours s): "
+        + ", ".join(
+            f"({r['seconds']:.2f}, {o['seconds']:.2f})" for r, o in zip(ref, ours, strict=True)
+        )
     )
-    print(f"ratio ours/reference throughput: {ref_s / our_s:.2f} (goal >= 0.5)")
 
 
 if __name__ == "__main__":

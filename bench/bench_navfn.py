@@ -111,7 +111,7 @@ def bench_planner(n_scenarios: int, seconds: float) -> None:
         t0 = time.perf_counter()
         r = planner.plan(sc)
         times.append(time.perf_counter() - t0)
-        failed += bool(r.layers["failed"])
+        failed += r.failed
     t = np.asarray(times) * 1e3
     n_pts = np.mean([len(s.scans_robot) and sum(len(x) for x in s.scans_robot) for s in scenarios])
     print(f"MoveBasePlanner.plan on {len(t)} campus scenarios (~{n_pts:.0f} LiDAR points each):")

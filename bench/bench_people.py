@@ -93,12 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     from server.data.bag_arrays import BagArrays
     from server.data.frames import to_robot_frame
     from server.data.ingest import ingest_paths
-    from server.data.queries import list_scenarios, load_scenario
+    from server.data.queries import load_scenario
     from server.db import migrate
     from server.db.engine import get_engine
     from server.db.models import Bag
     from server.perception.people import detect_people
     from server.sim.generate import generate
+    from server.usecases.scenarios import list_scenarios
 
     migrate.upgrade()
     engine = get_engine()
@@ -123,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
             )
             bag_id += 1
             ingest_paths(paths, "bench", engine=engine, home=home)
-            items = [it for it in list_scenarios(engine, "bench") if it["bag"] == paths[0].name]
+            with Session(engine) as s:
+                page = list_scenarios(s, dataset="bench", bag=paths[0].name, limit=None)
+            items = page.items
             agg: dict[str, list] = {k: [] for k in totals}
             for it in items:
                 sc = load_scenario(engine, it["id"])

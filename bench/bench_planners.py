@@ -79,8 +79,7 @@ def main() -> None:
                 t0 = time.perf_counter()
                 res = planner.plan(sc)
                 times.append(time.perf_counter() - t0)
-                failed += int(len(res.path_robot) == 0 or bool(res.layers.get("failed", False))
-                              or res.layers.get("reached_goal", True) is False)
+                failed += int(res.status != "ok")  # failed or partial
             print(
                 f"| {name} | {statistics.median(times) * 1e3:.1f} | "
                 f"{np.percentile(times, 95) * 1e3:.1f} | {failed} |"

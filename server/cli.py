@@ -1,23 +1,72 @@
-"""The ``sidewalk`` command: a stable machine interface (``--json``) and a teaching ``--help``."""
+"""The ``sidewalk`` command: a stable machine interface (``--json``) and a teaching ``--help``.
+
+Each command parses its options, calls one use case (``server.usecases``) and formats the
+result. A use case refuses bad input with a ``server.usecases.errors`` class; ``EXIT_CODES``
+below is the one place those become an exit code and a one-line ``error:`` message on stderr
+(``--debug`` adds the traceback).
+"""
 
 from __future__ import annotations
 
 import json
-import math
 import sys
-import time
+import traceback
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+from typer.core import TyperGroup
+
+from server import console
+from server.console import err, out, print_json
+from server.settings import SettingsError
+from server.usecases import errors as usecase
+from server.usecases.errors import InvalidInput
+
+# README: 0 success, 1 some input failed (or a resource is unavailable: retry may work),
+# 2 bad usage or arguments (the request itself must change). First match wins.
+EXIT_CODES: tuple[tuple[type[BaseException], int], ...] = (
+    (usecase.Busy, 1),
+    (usecase.Unavailable, 1),
+    (usecase.UseCaseError, 2),  # NotFound, InvalidInput, Conflict, Forbidden
+    (SettingsError, 2),  # a SIDEWALK_* variable Sidewalk cannot use
+    (OSError, 1),  # a file or folder that cannot be read or written
+)
+_DEBUG = "sidewalk.debug"  # click context meta key: --debug given
+
+
+def exit_code(exc: BaseException) -> int | None:
+    """The exit code of a user error (None: not a user error, a bug to show in full)."""
+    return next((code for cls, code in EXIT_CODES if isinstance(exc, cls)), None)
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return str(exc) or type(exc).__name__
+
+
+class SidewalkGroup(TyperGroup):
+    """The root command: user errors from any subcommand end as one line and an exit code."""
+
+    def invoke(self, ctx: Any) -> Any:  # typer's (vendored click) Context
+        try:
+            return super().invoke(ctx)
+        except Exception as exc:  # typer.Exit and usage errors are no EXIT_CODES class
+            code = exit_code(exc)
+            if code is None:
+                raise
+            if ctx.meta.get(_DEBUG):
+                traceback.print_exception(exc, file=sys.stderr)
+            console.error(_message(exc))
+            raise typer.Exit(code) from None
+
 
 app = typer.Typer(
     name="sidewalk",
+    cls=SidewalkGroup,
     help=(
         "Sidewalk: does a planner drive like a human? Ingest SCAND-style ROS1 bags, extract the "
         "paper's scenarios (2 s of sensing, a goal 10 m ahead on the human's path), run planners "
@@ -36,39 +85,21 @@ db_app = typer.Typer(
 )
 app.add_typer(db_app, name="db")
 
-# Piped output (CI logs, files) gets wide tables instead of rich's 80-column default.
-out = Console(width=None if sys.stdout.isatty() else 160)  # stdout: tables and JSON
-err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)  # progress, warnings
 
-
-def _fail(message: str, code: int = 2) -> typer.Exit:
-    err.print("[bold red]error:[/] ", end="")
-    err.print(message, markup=False, highlight=False, soft_wrap=True)
-    return typer.Exit(code)
-
-
-def _progress() -> Progress:
-    return Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err,
-        transient=False,
-    )
-
-
-def _db() -> Any:
-    """Migrate (idempotent) and return the engine."""
-    from server.db import migrate
-    from server.db.engine import get_engine
-
-    migrate.upgrade()
-    return get_engine()
-
-
-def _print_json(data: Any) -> None:
-    sys.stdout.write(json.dumps(data, indent=None, separators=(",", ":")) + "\n")
+@app.callback()
+def main(
+    ctx: typer.Context,
+    debug: Annotated[
+        bool,
+        typer.Option(
+            "--debug",
+            envvar="SIDEWALK_DEBUG",
+            help="On an error, show the traceback too (for bug reports).",
+        ),
+    ] = False,
+) -> None:
+    """Sidewalk: does a planner drive like a human?"""
+    ctx.meta[_DEBUG] = debug
 
 
 # ----------------------------------------------------------------------------------- generate
@@ -122,10 +153,10 @@ def generate(
     from server.sim.generate import generate as run_generate
 
     if family not in ("campus", "lab"):
-        raise _fail(f"--family must be 'campus' or 'lab' (got '{family}')")
+        raise InvalidInput(f"--family must be 'campus' or 'lab' (got '{family}')")
     if robot not in ("jackal", "spot"):
-        raise _fail(f"--robot must be 'jackal' or 'spot' (got '{robot}')")
-    with _progress() as prog:
+        raise InvalidInput(f"--robot must be 'jackal' or 'spot' (got '{robot}')")
+    with console.progress() as prog:
         task = prog.add_task(f"generate {family}/{robot} (synthetic)", total=1000)
         try:
             paths = run_generate(
@@ -140,8 +171,8 @@ def generate(
                 first_id=first_id,
                 progress=lambda f: prog.update(task, completed=int(f * 1000)),
             )
-        except (ValueError, OSError) as exc:
-            raise _fail(str(exc)) from exc
+        except ValueError as exc:
+            raise InvalidInput(str(exc)) from exc
     for p in paths:
         out.print(str(p), highlight=False)
 
@@ -157,7 +188,7 @@ def _parse_extrinsics(text: str | None) -> Any:
     except ValueError:
         vals = []
     if len(vals) != 6:
-        raise _fail(
+        raise InvalidInput(
             f"--lidar-extrinsics expects 'x,y,z,roll,pitch,yaw' (m and degrees), got {text!r}"
         )
     return Extrinsics(tuple(vals[:3]), tuple(vals[3:]))  # type: ignore[arg-type]
@@ -215,26 +246,19 @@ def ingest(
 
         sidewalk ingest ~/scand/A_Spot_*.bag --dataset scand-spot
     """
-    from server.data.ingest import IngestOptions, find_bags, ingest_bag
-    from server.data.scenarios import ScenarioParams
-    from server.data.topic_map import TopicMapError, load_topic_map
-    from server.settings import get_settings
+    from server.usecases.database import open_database
+    from server.usecases.ingest import IngestProgress, ingest_options, ingest_paths
 
-    try:
-        sp = ScenarioParams(history_s=history_s, goal_distance_m=goal_m, stride_s=stride_s)
-        opts = IngestOptions(
-            robot=robot,
-            topic_map_path=topic_map,
-            lidar_extrinsics=_parse_extrinsics(lidar_extrinsics),
-            scenario=sp,
-            tags_csv=tags,
-            situations_csv=situations,
-        )
-        tmap = load_topic_map(topic_map)
-    except (ValueError, TopicMapError) as exc:
-        raise _fail(str(exc)) from exc
-    if robot is not None and robot not in tmap.robots:
-        raise _fail(f"--robot must be one of {', '.join(tmap.robots)} (got '{robot}')")
+    opts, tmap = ingest_options(
+        robot=robot,
+        topic_map_path=topic_map,
+        lidar_extrinsics=_parse_extrinsics(lidar_extrinsics),
+        history_s=history_s,
+        goal_m=goal_m,
+        stride_s=stride_s,
+        tags_csv=tags,
+        situations_csv=situations,
+    )
     for p in paths:
         if not p.exists():
             err.print(
@@ -242,37 +266,32 @@ def ingest(
                 highlight=False,
                 soft_wrap=True,
             )
-    bag_files = find_bags([p for p in paths if p.exists()])
-    missing = [p for p in paths if not p.exists()]
-    if not bag_files and not missing:
-        raise _fail(f"no *.bag files found in {', '.join(map(str, paths))}")
-    engine = _db()
-    home = get_settings().home
-    outcomes = []
-    with _progress() as prog:
-        for bag in bag_files:
-            task = prog.add_task(f"ingest {bag.name}", total=1000)
-            o = ingest_bag(
-                bag,
-                dataset,
-                engine=engine,
-                arrays_root=home / "arrays",
-                home=home,
-                opts=opts,
-                topic_map=tmap,
-                progress=lambda _n, f, task=task: prog.update(task, completed=int(f * 1000)),
-            )
-            prog.update(task, completed=1000)
-            outcomes.append(o)
+    engine = open_database()
+    with console.progress() as prog:
+        tasks: dict[int, Any] = {}
+
+        def on_progress(p: IngestProgress) -> None:
+            if p.index not in tasks:
+                tasks[p.index] = prog.add_task(f"ingest {p.bag.name}", total=1000)
+            prog.update(tasks[p.index], completed=int(p.fraction * 1000))
+            o = p.outcome
+            if o is None:
+                return
             if o.status == "failed":
                 err.print(f"[red]failed[/] {escape(o.message)}", highlight=False, soft_wrap=True)
             for w in o.warnings:
                 err.print(
-                    f"[yellow]warning[/] {escape(f'{bag}: {w}')}", highlight=False, soft_wrap=True
+                    f"[yellow]warning[/] {escape(f'{p.bag}: {w}')}",
+                    highlight=False,
+                    soft_wrap=True,
                 )
+
+        report = ingest_paths(
+            engine, paths, dataset, options=opts, topic_map=tmap, progress=on_progress
+        )
     if as_json:
-        for o in outcomes:
-            _print_json(
+        for o in report.outcomes:
+            print_json(
                 {
                     "path": str(o.path),
                     "status": o.status,
@@ -283,15 +302,15 @@ def ingest(
                     "warnings": o.warnings,
                 }
             )
-        for p in missing:
-            _print_json(
+        for p in report.missing:
+            print_json(
                 {"path": str(p), "status": "failed", "message": f"{p}: no such file or folder"}
             )
     else:
         table = Table(title=f"ingest → dataset '{dataset}'")
         for c in ("bag", "status", "robot", "scenarios", "note"):
             table.add_column(c, overflow="fold")
-        for o in outcomes:
+        for o in report.outcomes:
             table.add_row(
                 o.path.name,
                 o.status,
@@ -300,7 +319,7 @@ def ingest(
                 o.message or "; ".join(o.warnings),
             )
         out.print(table)
-    if missing or any(o.status == "failed" for o in outcomes):
+    if not report.ok:
         raise typer.Exit(1)
 
 
@@ -323,15 +342,17 @@ def scenarios(
     pose_odom [x, y, yaw], goal_odom [x, y], goal_robot [x, y], demo_robot [[x, y], ...]
     (robot frame at t: x forward, y left), has_lidar, robot, labels, synthetic.
     """
-    from server.data.queries import list_scenarios
+    from sqlmodel import Session
 
-    engine = _db()
-    try:
-        items = list_scenarios(engine, dataset, bag=bag, label=label, limit=limit)
-    except LookupError as exc:
-        raise _fail(str(exc)) from exc
+    from server.usecases.database import open_database
+    from server.usecases.scenarios import list_scenarios
+
+    with Session(open_database()) as session:
+        items = list_scenarios(
+            session, dataset=dataset, bag=bag, label=label, limit=limit, with_demo=True
+        ).items
     if as_json:
-        _print_json(items)
+        print_json(items)
         return
     table = Table(
         title=f"scenarios of '{dataset}'"
@@ -358,187 +379,28 @@ def score(
     path: Annotated[
         Path, typer.Option(help="JSON file holding [[x, y], ...] in the robot frame at t (m).")
     ],
-    eps: Annotated[float, typer.Option(help="Compliance threshold (m).")] = 1.0,
+    eps: Annotated[
+        float | None,
+        typer.Option(min=0.0, help="Compliance threshold ε (m; default $SIDEWALK_EPS_M, else 1)."),
+    ] = None,
 ) -> None:
     """Score a path you planned elsewhere against a scenario's demonstration; prints JSON.
 
     Output: {"scenario": id, "hausdorff": m, "compliant": bool, "frechet": m, "ade": m,
-    "fde": m}. Only "hausdorff" is the paper's metric; the others are secondary.
+    "fde": m, "eps": m}. Only "hausdorff" is the paper's metric; the others are secondary.
     """
-    from server.data.queries import load_scenario
-    from server.eval.evaluate import score_path
+    from server.usecases.database import open_database
+    from server.usecases.evaluation import check_path, score_path
 
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
-        raise _fail(f"{path}: cannot read JSON ({exc})") from exc
-
-    try:
-        xy = np.asarray(data, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise _fail(f"{path}: expected [[x, y], ...] numbers ({exc})") from exc
-    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] == 0:
-        raise _fail(f"{path}: expected a non-empty [[x, y], ...] array, got shape {list(xy.shape)}")
-    if not np.isfinite(xy).all():
-        raise _fail(f"{path}: path contains NaN or infinite values")
-    engine = _db()
-    try:
-        sc = load_scenario(engine, scenario, with_scans=False)
-    except LookupError as exc:
-        raise _fail(str(exc)) from exc
-    s = score_path(xy, sc.demo_robot)
-    _print_json({"scenario": scenario, **s, "compliant": s["hausdorff"] <= eps, "eps": eps})
+        raise InvalidInput(f"{path}: cannot read JSON ({exc})") from exc
+    xy = check_path(data, str(path))
+    print_json(score_path(open_database(), scenario, xy, eps_m=eps))
 
 
 # ----------------------------------------------------------------------------------- evaluate
-def _summary_json(tables: list[Any]) -> list[dict[str, Any]]:
-    from dataclasses import asdict
-
-    def clean(d: dict[str, Any]) -> dict[str, Any]:
-        return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
-
-    return [
-        {
-            "planner": t.planner,
-            "planner_config_id": t.planner_config_id,
-            "synthetic": t.synthetic,
-            "total": clean(asdict(t.total)),
-            "per_bag": {b: clean(asdict(s)) for b, s in t.per_bag.items()},
-            "per_tag": {k: clean(asdict(s)) for k, s in t.per_tag.items()},
-            "per_situation": {k: clean(asdict(s)) for k, s in t.per_situation.items()},
-        }
-        for t in tables
-    ]
-
-
-def print_summary(tables: list[Any], dataset: str, *, labels: bool = True) -> None:
-    """Scenarios per bag, % with Hausdorff <= 1 m and > 3 m, per planner; then per label
-    (unless ``labels`` is False); then, for several planners, one comparison table."""
-
-    def pct(v: float) -> str:
-        return "–" if v != v else f"{v:.1f}"
-
-    for t in tables:
-        syn = " — SYNTHETIC data" if t.synthetic else ""
-        table = Table(title=f"{t.planner} on '{dataset}'{syn}")
-        for c in ("bag", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
-            table.add_column(c, justify="right" if c != "bag" else "left", overflow="fold")
-        for b, s in t.per_bag.items():
-            table.add_row(b, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
-        s = t.total
-        table.add_row(
-            "[bold]all[/]",
-            f"[bold]{s.n}[/]",
-            f"[bold]{pct(s.pct_compliant)}[/]",
-            f"[bold]{pct(s.pct_deviation)}[/]",
-            f"[bold]{pct(s.median)}[/]",
-        )
-        out.print(table)
-        if not labels:
-            continue
-        for what, groups in (
-            ("SCAND tag (per bag)", t.per_tag),
-            ("situation (time range)", t.per_situation),
-        ):
-            if not groups:
-                continue
-            lt = Table(title=f"{t.planner} per {what}{syn}")
-            for c in (what.split(" (")[0], "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]"):
-                lt.add_column(
-                    c, justify="left" if c == what.split(" (")[0] else "right", overflow="fold"
-                )
-            for lab, s in groups.items():
-                lt.add_row(lab, str(s.n), pct(s.pct_compliant), pct(s.pct_deviation), pct(s.median))
-            out.print(lt)
-
-
-def print_comparison(tables: list[Any], dataset: str) -> None:
-    """One row per planner: the paper's numbers side by side."""
-    syn = " — SYNTHETIC data" if any(t.synthetic for t in tables) else ""
-    table = Table(title=f"planners on '{dataset}'{syn}")
-    for c in ("planner", "scenarios", "% ≤ 1 m", "% > 3 m", "median [m]", "p90 [m]"):
-        table.add_column(c, justify="left" if c == "planner" else "right")
-    for t in tables:
-        s = t.total
-        cells = [f"{v:.1f}" if v == v else "–" for v in (s.pct_compliant, s.pct_deviation)]
-        cells += [f"{v:.2f}" if v == v else "–" for v in (s.median, s.p90)]
-        table.add_row(t.planner, str(s.n), *cells)
-    out.print(table)
-
-
-def evaluate_with_progress(
-    dataset: str,
-    specs: list[Any],
-    *,
-    engine: Any,
-    home: Path,
-    jobs: int,
-    scheduler: str | None = None,
-) -> list[Any]:
-    """``server.eval.evaluate.evaluate`` with one progress bar per planner."""
-    from server.eval.evaluate import evaluate
-    from server.eval.executors import make_executor
-
-    executor = make_executor(workers=jobs, scheduler=scheduler)
-
-    with _progress() as prog:
-        tasks: dict[str, Any] = {}
-
-        def on_progress(name: str, done: int, total: int) -> None:
-            if name not in tasks:
-                tasks[name] = prog.add_task(f"evaluate {name} on {dataset}", total=max(total, 1))
-            prog.update(tasks[name], completed=done if total else 1)
-
-        try:
-            return evaluate(
-                dataset, specs, engine=engine, home=home, executor=executor, progress=on_progress
-            )
-        finally:
-            executor.close()
-
-
-def _planner_specs(planners: str, set_: list[str], config: Path | None) -> list[Any]:
-    """PlannerSpecs from `--planners a,b`, `--set [planner.]key=value` and `--config FILE`.
-
-    An unprefixed key goes to every listed planner that has such a parameter.
-    """
-    from server.eval.evaluate import PlannerSpec
-    from server.planners.registry import (
-        PlannerError,
-        available_planners,
-        parameter_names,
-        parse_set,
-    )
-
-    names = [p.strip() for p in planners.split(",") if p.strip()]
-    if not names:
-        raise PlannerError("--planners is empty")
-    found = available_planners()
-    unknown = [n for n in names if n not in found]
-    if unknown:
-        raise PlannerError(
-            f"unknown planner(s) {', '.join(unknown)} (available: {', '.join(found)})"
-        )
-    pairs = parse_set(set_)
-    params = {n: parameter_names(found[n]) for n in names}
-    per_planner: dict[str, dict[str, str]] = {n: {} for n in names}
-    for key, value in pairs.items():
-        head, _, rest = key.partition(".")
-        if head in names and rest:  # planner.key=value
-            per_planner[head][rest] = value
-            continue
-        takers = [n for n in names if key in params[n]]
-        if not takers:
-            raise PlannerError(
-                f"--set {key}: none of {', '.join(names)} has a parameter '{key}' "
-                "(`sidewalk planners` lists them)"
-            )
-        for n in takers:
-            per_planner[n][key] = value
-    specs = [PlannerSpec(n, tuple(sorted(per_planner[n].items())), config) for n in names]
-    return specs
-
-
 @app.command()
 def evaluate(
     dataset: Annotated[str, typer.Option(help="Dataset name.")],
@@ -573,48 +435,21 @@ def evaluate(
     Example:  sidewalk evaluate --dataset demo-campus --planners move_base,cohan --jobs 2
     On a cluster:  sidewalk evaluate --dataset scand --planners move_base --scheduler tcp://head:8786
     """
-    from server.eval.evaluate import EvaluateError
-    from server.eval.executors import ExecutorError
-    from server.eval.results import load_scores, summary_table
-    from server.planners.registry import PlannerError
-    from server.settings import get_settings
+    from server.usecases.database import open_database
+    from server.usecases.evaluation import run_json
+    from server.usecases.planning import planner_specs
 
-    try:
-        specs = _planner_specs(planners, set_ or [], config)
-    except PlannerError as exc:
-        raise _fail(str(exc)) from exc
-    engine = _db()
-    t0 = time.perf_counter()
-    try:
-        outcomes = evaluate_with_progress(
-            dataset, specs, engine=engine, home=get_settings().home, jobs=jobs, scheduler=scheduler
-        )
-    except (EvaluateError, PlannerError, ExecutorError, ValueError) as exc:
-        raise _fail(str(exc)) from exc
-    rows = load_scores(engine, dataset, [o.planner_config_id for o in outcomes])
-    tables = [summary_table(rows, o.planner_config_id) for o in outcomes]
+    specs = planner_specs(planners, set_ or [], config)
+    run = console.evaluate_with_progress(
+        open_database(), dataset, specs, jobs=jobs, scheduler=scheduler
+    )
     if as_json:
-        _print_json(
-            {
-                "dataset": dataset,
-                "elapsed_s": time.perf_counter() - t0,
-                "runs": [
-                    {
-                        "planner": o.planner,
-                        "planner_config_id": o.planner_config_id,
-                        "scored": o.n_scored,
-                        "already_scored": o.n_already,
-                    }
-                    for o in outcomes
-                ],
-                "summary": _summary_json(tables),
-            }
-        )
+        print_json(run_json(run))
         return
-    print_summary(tables, dataset)
-    if len(tables) > 1:
-        print_comparison(tables, dataset)
-    for o in outcomes:
+    console.print_summary(run.tables, dataset)
+    if len(run.tables) > 1:
+        console.print_comparison(run.tables, dataset)
+    for o in run.outcomes:
         err.print(
             f"{o.planner}: {o.n_scored} scored, {o.n_already} already stored ({o.elapsed_s:.1f} s)",
             highlight=False,
@@ -622,10 +457,6 @@ def evaluate(
 
 
 # ----------------------------------------------------------------------------------- planners
-def _json_float(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else v
-
-
 @app.command()
 def plan(
     scenario: Annotated[int, typer.Option(help="Scenario id (see `sidewalk scenarios`).")],
@@ -649,51 +480,35 @@ def plan(
     """Run one planner on one scenario now (nothing is stored).
 
     JSON: {"scenario", "planner", "config_hash", "path_robot": [[x, y], ...] (robot frame at t),
-    "hausdorff", "compliant", "duration_s", "failed"}. Example:
+    "hausdorff", "compliant", "duration_s", "status" ("ok" | "partial" | "failed"), "reason",
+    "failed", "checkpoint" (bc / hybrid: the checkpoint used; without --set checkpoint=NAME
+    the newest of the scenario's dataset, named on stderr)}. A failed plan has "hausdorff": null
+    and is never compliant. Example:
 
         sidewalk plan --scenario 42 --planner straight_line --json --png s42.png
     """
-    from server.data.queries import load_scenario
-    from server.eval.evaluate import score_path
-    from server.planners.base import config_hash
-    from server.planners.registry import PlannerError, make_planner
+    from server.usecases.database import open_database
+    from server.usecases.planning import plan_scenario, planner_specs
 
-    try:
-        [spec] = _planner_specs(planner, set_ or [], config)
-        p = make_planner(spec.name, dict(spec.overrides), spec.config_file)
-    except PlannerError as exc:
-        raise _fail(str(exc)) from exc
-    engine = _db()
-    try:
-        sc = load_scenario(engine, scenario)
-    except LookupError as exc:
-        raise _fail(str(exc)) from exc
-    result = p.plan(sc)
-    s = score_path(result.path_robot, sc.demo_robot)
-    h = float(s["hausdorff"])  # type: ignore[arg-type]
-    if png is not None:
-        from server.eval.bev import render_bev
-
-        render_bev(sc, {planner: result}, png, scores={planner: h})
-    data = {
-        "scenario": scenario,
-        "planner": planner,
-        "config_hash": config_hash(planner, p.config),
-        "path_robot": np.asarray(result.path_robot).round(4).tolist(),
-        "hausdorff": _json_float(h),
-        "compliant": h <= 1.0,
-        "duration_s": result.duration_s,
-        "failed": len(result.path_robot) == 0,
-        "synthetic": sc.synthetic,
-    }
+    [spec] = planner_specs(planner, set_ or [], config)
+    result = plan_scenario(
+        open_database(), spec.name, scenario, dict(spec.overrides), config_file=config, png=png
+    )
+    data = {"scenario": result.pop("scenario_id"), **result}
+    used = data.get("checkpoint")
+    if used and used["selected"] != "parameter":  # say which one the default picked
+        err.print(f"{planner}: using {escape(used['description'])}", highlight=False)
     if as_json:
-        _print_json(data)
+        print_json(data)
         return
-    syn = " (SYNTHETIC data)" if sc.synthetic else ""
+    syn = " (SYNTHETIC data)" if data["synthetic"] else ""
+    flag = "" if data["status"] == "ok" else f" [{data['status']}: {escape(data['reason'])}]"
+    h = data["hausdorff"]
+    shown = "∞ (no path)" if h is None else f"{h:.3f} m"
     out.print(
-        f"{planner} on scenario {scenario}{syn}: {len(result.path_robot)} points, "
-        f"Hausdorff {h:.3f} m ({'compliant' if h <= 1.0 else 'not compliant'}), "
-        f"{result.duration_s * 1e3:.1f} ms" + (f"; view: {png}" if png else ""),
+        f"{planner} on scenario {scenario}{syn}: {len(data['path_robot'])} points{flag}, "
+        f"Hausdorff {shown} ({'compliant' if data['compliant'] else 'not compliant'}), "
+        f"{data['duration_s'] * 1e3:.1f} ms" + (f"; view: {png}" if png else ""),
         highlight=False,
     )
 
@@ -705,8 +520,16 @@ def report(
     planners: Annotated[
         str | None, typer.Option(help="Only these planners (comma-separated); default all scored.")
     ] = None,
-    eps: Annotated[float, typer.Option(help="Compliance threshold (m).")] = 1.0,
-    deviation: Annotated[float, typer.Option(help="Significant-deviation threshold (m).")] = 3.0,
+    eps: Annotated[
+        float | None,
+        typer.Option(help="Compliance threshold ε (m; default $SIDEWALK_EPS_M, else 1)."),
+    ] = None,
+    deviation: Annotated[
+        float | None,
+        typer.Option(
+            help="Significant-deviation threshold (m; default $SIDEWALK_DEVIATION_M, else 3)."
+        ),
+    ] = None,
     learning: Annotated[
         bool,
         typer.Option(
@@ -726,29 +549,20 @@ def report(
     The figure is the paper's: % of scenarios whose Hausdorff distance to the demonstration is
     below a threshold, one curve per planner. Everything is labelled SYNTHETIC when the data is.
     """
-    from server.eval.report import write_report
-    from server.eval.results import load_scores
+    from server.usecases.database import open_database
+    from server.usecases.reports import write_dataset_report, write_learning_figure
 
-    engine = _db()
-    rows = load_scores(engine, dataset)
-    if planners:
-        keep = {p.strip() for p in planners.split(",") if p.strip()}
-        rows = [r for r in rows if r.planner in keep]
-    try:
-        files = write_report(rows, dataset, out_dir, eps=eps, deviation=deviation)
-    except ValueError as exc:
-        raise _fail(str(exc)) from exc
+    engine = open_database()
+    keep = [p.strip() for p in planners.split(",") if p.strip()] if planners else None
+    files = write_dataset_report(
+        engine, dataset, out_dir, planners=keep, eps_m=eps, deviation_m=deviation
+    )
     for f in files.files:
         out.print(str(f), highlight=False)
     if learning:
-        from server.eval.learning_report import write_learning_report
-
-        try:
-            lr = write_learning_report(
-                engine, dataset, ood, out_dir, split=split, eps=eps, deviation=deviation
-            )
-        except ValueError as exc:
-            raise _fail(str(exc)) from exc
+        lr = write_learning_figure(
+            engine, dataset, ood, out_dir, split=split, eps_m=eps, deviation_m=deviation
+        )
         for f in lr.files:
             out.print(str(f), highlight=False)
     if files.synthetic:
@@ -794,36 +608,24 @@ def train(
 ) -> None:
     """Train a learned planner and register its checkpoint.
 
-    The classifier's labels are c_t = 1 iff the stored move_base Hausdorff ≤ ε (1 m), so run
+    The classifier's labels are c_t = 1 iff the stored move_base Hausdorff ≤ ε (1 m unless
+    $SIDEWALK_EPS_M or --set epsilon_m say otherwise), so run
     `sidewalk evaluate --dataset NAME --planners move_base` first. Splits are by bag with a
     fixed seed and stored with the dataset; training stops early on the validation loss and
     resumes from its last epoch when interrupted. Example:
 
         sidewalk train classifier --dataset demo-campus --ood demo-lab
     """
-    import yaml
-
-    from server.learn.train import KINDS, TrainConfig, TrainError, train_model
-    from server.planners.registry import PlannerError, apply_overrides, flat_params, parse_set
-    from server.settings import get_settings
+    from server.learn.train import KINDS
+    from server.usecases.database import open_database
+    from server.usecases.training import train as run_train
+    from server.usecases.training import training_config
 
     if kind not in KINDS:
-        raise _fail(f"KIND must be one of {', '.join(KINDS)} (got '{kind}')")
-    try:
-        params: dict[str, Any] = {}
-        if config is not None:
-            loaded = yaml.safe_load(config.read_text()) or {}
-            if not isinstance(loaded, dict):
-                raise PlannerError(f"{config}: expected a mapping of parameter: value")
-            params.update(loaded)
-        params.update(parse_set(set_ or []))
-        if ood:
-            params["ood_dataset"] = ood
-        cfg = apply_overrides(TrainConfig(), flat_params(params), "train")
-    except (PlannerError, OSError, yaml.YAMLError) as exc:
-        raise _fail(str(exc)) from exc
-    engine = _db()
-    with _progress() as prog:
+        raise InvalidInput(f"KIND must be one of {', '.join(KINDS)} (got '{kind}')")
+    cfg = training_config({"ood_dataset": ood} if ood else None, set_ or [], config)
+    engine = open_database()
+    with console.progress() as prog:
         tasks: dict[str, Any] = {}
 
         def on_event(ev: Any) -> None:
@@ -846,34 +648,24 @@ def train(
                     highlight=False,
                 )
 
-        try:
-            ckpt = train_model(
-                kind,
-                engine=engine,
-                home=get_settings().home,
-                dataset=dataset,  # type: ignore[arg-type]
-                name=name,
-                config=cfg,
-                split=split,
-                progress=on_event,
-                resume=resume,
-            )
-        except (TrainError, ValueError, LookupError) as exc:
-            raise _fail(str(exc)) from exc
-    record = {
-        "id": ckpt.id,
-        "name": ckpt.name,
-        "kind": ckpt.kind,
-        "path": ckpt.path,
-        "metrics": ckpt.metrics,
-    }
+        record = run_train(
+            engine,
+            kind,
+            dataset,
+            config=cfg,
+            name=name,
+            split=split,
+            resume=resume,
+            progress=on_event,
+        )
     if as_json:
         sys.stdout.write(json.dumps(record, default=str) + "\n")
         return
     out.print(
-        f"checkpoint {ckpt.name} (id {ckpt.id}) → $SIDEWALK_HOME/{ckpt.path}", highlight=False
+        f"checkpoint {record['name']} (id {record['id']}) → $SIDEWALK_HOME/{record['path']}",
+        highlight=False,
     )
-    out.print_json(json.dumps(ckpt.metrics, default=str))
+    out.print_json(json.dumps(record["metrics"], default=str))
 
 
 @app.command()
@@ -881,27 +673,12 @@ def checkpoints(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """List the registered checkpoints (planners load them by name or id)."""
-    from sqlmodel import Session, select
+    from server.usecases.database import open_database
+    from server.usecases.training import list_checkpoints
 
-    from server.db.models import Checkpoint, Dataset
-
-    engine = _db()
-    with Session(engine) as session:
-        rows = session.exec(select(Checkpoint, Dataset.name).join(Dataset)).all()
-    items = [
-        {
-            "id": c.id,
-            "name": c.name,
-            "kind": c.kind,
-            "dataset": d,
-            "path": c.path,
-            "created_at": c.created_at.isoformat(),
-            "code_version": c.code_version,
-        }
-        for c, d in rows
-    ]
+    items = list_checkpoints(open_database())
     if as_json:
-        _print_json(items)
+        print_json(items)
         return
     table = Table(title="checkpoints")
     for col_name in ("id", "name", "kind", "dataset", "created"):
@@ -940,47 +717,37 @@ def playback(
 ) -> None:
     """Play a bag's consecutive scenarios through a switching planner with hysteresis voting
     and the safety override, and record which planner was active when (stored for review)."""
-    from server.learn.playback import PlaybackError, playback_summary
-    from server.learn.playback import playback as run_playback
-    from server.learn.switching import SwitchingConfig
     from server.planners.registry import PlannerError, parse_set
-    from server.settings import get_settings
+    from server.usecases.database import open_database
+    from server.usecases.playback import play_bag, switching_config
 
+    sw = switching_config(
+        window_n=window_n,
+        vote_threshold=vote_threshold,
+        safety_distance_m=safety_distance,
+        safety_hold_s=safety_hold,
+    )
     try:
-        sw = SwitchingConfig(
-            window_n=window_n,
-            vote_threshold_r=vote_threshold,
-            safety_distance_m=safety_distance,
-            safety_hold_s=safety_hold,
-        )
         overrides = parse_set(set_ or [])
-    except (ValueError, PlannerError) as exc:
-        raise _fail(str(exc)) from exc
-    engine = _db()
-    with _progress() as prog:
-        task = prog.add_task(f"playback bag {bag} with {planner}", total=1)
+    except PlannerError as exc:
+        raise InvalidInput(str(exc)) from exc
+    engine = open_database()
+    with console.progress() as prog:
+        tasks: list[Any] = []
 
         def on_progress(done: int, total: int) -> None:
-            prog.update(task, completed=done, total=max(total, 1))
+            if not tasks:
+                tasks.append(prog.add_task(f"playback bag {bag} with {planner}", total=1))
+            prog.update(tasks[0], completed=done, total=max(total, 1))
 
-        try:
-            run_id = run_playback(
-                engine,
-                get_settings().home,
-                bag,
-                planner=planner,
-                overrides=overrides,
-                switching=sw,
-                progress=on_progress,
-            )
-        except (PlaybackError, PlannerError, ValueError, LookupError) as exc:
-            raise _fail(str(exc)) from exc
-    summary = playback_summary(engine, run_id)
+        summary = play_bag(
+            engine, bag, planner=planner, params=overrides, switching=sw, progress=on_progress
+        )
     if as_json:
-        sys.stdout.write(json.dumps({"run_id": run_id, **summary}, default=str) + "\n")
+        sys.stdout.write(json.dumps(summary, default=str) + "\n")
         return
     out.print(
-        f"playback run {run_id}: {summary['n_steps']} steps, "
+        f"playback run {summary['run_id']}: {summary['n_steps']} steps, "
         f"{summary['n_switches']} switches, {summary['n_override_steps']} override steps",
         highlight=False,
     )
@@ -992,27 +759,18 @@ def planners_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """List the planners found through the `sidewalk.planners` entry-point group, with parameters."""
-    from server.planners.registry import available_planners, parameter_table
+    from server.usecases.planning import list_planners
 
-    found = available_planners()
+    found = list_planners()
     if as_json:
-        _print_json(
-            {
-                n: {
-                    "class": f"{c.__module__}.{c.__qualname__}",
-                    "doc": (c.__doc__ or "").strip(),
-                    "parameters": parameter_table(c),
-                }
-                for n, c in found.items()
-            }
-        )
+        print_json({p["name"]: {k: p[k] for k in ("class", "doc", "parameters")} for p in found})
         return
-    for name, cls in found.items():
-        table = Table(title=f"{name} — {(cls.__doc__ or '').strip().splitlines()[0]}")
+    for p in found:
+        table = Table(title=f"{p['name']} — {(p['doc'] or '').splitlines()[0] if p['doc'] else ''}")
         for c in ("parameter", "type", "default"):
             table.add_column(c)
-        for p in parameter_table(cls):
-            table.add_row(p["name"], p["type"], repr(p["default"]))
+        for row in p["parameters"]:
+            table.add_row(row["name"], row["type"], repr(row["default"]))
         out.print(table)
 
 
@@ -1020,10 +778,9 @@ def planners_cmd(
 @db_app.command("upgrade")
 def db_upgrade(revision: Annotated[str, typer.Argument(help="Target revision.")] = "head") -> None:
     """Apply migrations up to REVISION (default: head)."""
-    from server.db import migrate
+    from server.usecases import database
 
-    migrate.upgrade(revision)
-    out.print(f"database at revision {migrate.current()}")
+    out.print(f"database at revision {database.upgrade(revision)}")
 
 
 @db_app.command("downgrade")
@@ -1033,19 +790,18 @@ def db_downgrade(
     ] = "-1",
 ) -> None:
     """Revert migrations down to REVISION (default: one step)."""
-    from server.db import migrate
+    from server.usecases import database
 
-    migrate.downgrade(revision)
-    out.print(f"database at revision {migrate.current()}")
+    out.print(f"database at revision {database.downgrade(revision)}")
 
 
 @db_app.command("current")
 def db_current() -> None:
     """Print the database URL in force and its revision."""
-    from server.db import migrate
-    from server.settings import get_settings
+    from server.usecases import database
 
-    out.print(f"{get_settings().db_url}: revision {migrate.current()}", highlight=False)
+    url, revision = database.current()
+    out.print(f"{url}: revision {revision}", highlight=False)
 
 
 # ------------------------------------------------------------------------ api: serve, token
@@ -1086,27 +842,12 @@ def serve(
     Batch jobs (POST /jobs, POST /datasets/import) run inside this server, at most
     $SIDEWALK_JOBS_MAX_CONCURRENT at once; jobs of a server that was killed are resumed.
 
-    Example:  sidewalk serve --host 127.0.0.1 --port 8000   (then open /docs)
+    Example:  sidewalk serve --host 127.0.0.1 --port 8000   (then open /api/v1/docs)
     """
-    import uvicorn
+    from server.api.serve import serve as run_server
+    from server.api.serve import serve_settings
 
-    from server.api.config import ApiSettings
-    from server.api.main import create_app
-
-    base = ApiSettings.from_settings()
-    settings = base.model_copy(
-        update={
-            k: v
-            for k, v in {
-                "host": host,
-                "port": port,
-                "jobs_workers": workers,
-                "jobs_scheduler": scheduler,
-            }.items()
-            if v is not None
-        }
-    )
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
+    run_server(serve_settings(host=host, port=port, workers=workers, scheduler=scheduler))
 
 
 @token_app.command("create")
@@ -1120,13 +861,11 @@ def token_create(
     """
     from sqlmodel import Session
 
-    from server.api.security import create_token
+    from server.usecases.database import open_database
+    from server.usecases.tokens import create_token
 
-    with Session(_db()) as session:
-        try:
-            _row, token = create_token(session, name=name, role=role)
-        except ValueError as exc:
-            raise _fail(str(exc)) from exc
+    with Session(open_database()) as session:
+        _row, token = create_token(session, name=name, role=role)
     err.print(f"token '{name}' ({role}) created; it is shown only now:", highlight=False)
     sys.stdout.write(token + "\n")
 
@@ -1138,21 +877,23 @@ def token_list(
     """List tokens (names, roles, dates; never the tokens)."""
     from sqlmodel import Session
 
-    from server.api.security import list_tokens
+    from server.usecases.database import open_database
+    from server.usecases.tokens import list_tokens, token_dict
 
-    with Session(_db()) as session:
-        rows = [
-            {
-                "name": t.name,
-                "role": t.role,
-                "created_at": t.created_at.isoformat(),
-                "last_used_at": t.last_used_at.isoformat() if t.last_used_at else None,
-                "revoked": t.revoked,
-            }
-            for t in list_tokens(session)
-        ]
+    with Session(open_database()) as session:
+        rows = [token_dict(t) for t in list_tokens(session)]
+    rows = [
+        {
+            "name": r["name"],
+            "role": r["role"],
+            "created_at": r["created_at"].isoformat(),
+            "last_used_at": r["last_used_at"].isoformat() if r["last_used_at"] else None,
+            "revoked": r["revoked"],
+        }
+        for r in rows
+    ]
     if as_json:
-        _print_json(rows)
+        print_json(rows)
         return
     table = Table(title="API tokens")
     for c in ("name", "role", "created_at", "last_used_at", "revoked"):
@@ -1169,16 +910,18 @@ def token_revoke(name: Annotated[str, typer.Option(help="Name of the token to re
     """Revoke a token by name (it stops working at once)."""
     from sqlmodel import Session
 
-    from server.api.security import revoke_token
+    from server.usecases.database import open_database
+    from server.usecases.tokens import revoke_token
 
-    with Session(_db()) as session:
-        try:
-            revoke_token(session, name)
-        except LookupError as exc:
-            raise _fail(str(exc)) from exc
+    with Session(open_database()) as session:
+        revoke_token(session, name)
     out.print(f"token '{name}' revoked", highlight=False)
 
 
 from server.demo import demo  # noqa: E402  (registers `sidewalk demo`)
 
 app.command()(demo)
+
+from server.viz.live3d import view3d  # noqa: E402  (registers `sidewalk view3d`)
+
+app.command("view3d")(view3d)

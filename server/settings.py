@@ -6,8 +6,14 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Annotated
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationError, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+# The paper's thresholds (Raj, Hu et al.) on the Hausdorff distance to the demonstration: within
+# PAPER_EPS_M a path is socially compliant, beyond PAPER_DEVIATION_M a significant deviation.
+# Library defaults; what a command or request uses is Settings.eps_m / deviation_m.
+PAPER_EPS_M = 1.0  # m
+PAPER_DEVIATION_M = 3.0  # m
 
 # Failure reasons a reviewer may tag an annotation with (social navigation). With "other" in
 # the vocabulary, tags outside it are accepted too.
@@ -36,6 +42,10 @@ class Settings(BaseSettings):
 
     home: Path = Path(".sidewalk")
     database_url: str | None = None
+    # Compliance threshold ε and significant-deviation threshold (SIDEWALK_EPS_M,
+    # SIDEWALK_DEVIATION_M); `--eps` / `--deviation` override them per command.
+    eps_m: float = Field(default=PAPER_EPS_M, gt=0)  # m
+    deviation_m: float = Field(default=PAPER_DEVIATION_M, gt=0)  # m
     # The REST API (`sidewalk serve`); reads are open only while it binds a loopback address.
     api_host: str = "127.0.0.1"
     api_port: int = Field(default=8000, ge=1, le=65535)
@@ -58,8 +68,20 @@ class Settings(BaseSettings):
     jobs_workers: int = Field(default=0, ge=0)  # processes per job; 0: one per CPU core
     jobs_scheduler: str | None = None  # a Dask scheduler (tcp://host:8786) instead of a pool
     jobs_stale_s: float = Field(default=15.0, gt=0)  # heartbeat older than this: job orphaned
+    # Dashboard sign-in (`POST /api/v1/session`): how long a cookie session lasts, and origins
+    # besides the server's own whose writes it accepts (a reverse proxy's public https origin).
+    api_session_ttl_h: float = Field(default=12.0, gt=0)  # h
+    api_trusted_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    # "Plan now" (`POST /api/v1/planners/{name}/plan`): worker threads, plans waiting for one
+    # (more: 429), seconds before the request answers 504, results kept (LRU, in memory).
+    plan_workers: int = Field(default=2, ge=1)
+    plan_max_queued: int = Field(default=8, ge=0)
+    plan_timeout_s: float = Field(default=30.0, gt=0)  # s
+    plan_cache_size: int = Field(default=256, ge=0)  # plans; 0: no cache
 
-    @field_validator("api_cors_origins", "annotation_tags", "data_roots", mode="before")
+    @field_validator(
+        "api_cors_origins", "api_trusted_origins", "annotation_tags", "data_roots", mode="before"
+    )
     @classmethod
     def _split_list(cls, value: object) -> object:
         # A comma-separated list or a JSON array.
@@ -114,7 +136,17 @@ class Settings(BaseSettings):
         return self.home / "demo"
 
 
+class SettingsError(ValueError):
+    """A ``SIDEWALK_*`` environment variable Sidewalk cannot use (the message names it)."""
+
+
 @lru_cache(maxsize=1)
 def get_settings() -> Settings:
-    """The process-wide settings, read once."""
-    return Settings()
+    """The process-wide settings, read once; ``SettingsError`` names a bad variable."""
+    try:
+        return Settings()
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        var = "SIDEWALK_" + "_".join(str(p) for p in first["loc"][:1]).upper()
+        msg = f"{var}={first.get('input')!r}: {first['msg']}; fix or unset it"
+        raise SettingsError(msg) from exc

@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from server.cli import app
 from server.db.models import Bag, Dataset, PlaybackStep
+from server.db.models import Scenario as ScenarioRow
 from tests.learn.fixtures import engine, learn_root  # noqa: F401 (pytest fixtures)
 
 runner = CliRunner()
@@ -93,3 +94,46 @@ def test_train_explains_missing_labels(engine) -> None:
     assert res.exit_code == 2 and "KIND must be one of" in res.stderr
     res = run("train", "bc", "--dataset", "campus", "--set", "epochz=3")
     assert res.exit_code == 2 and "epochz" in res.stderr
+
+
+def _first_scenario(engine, dataset: str) -> int:  # noqa: ANN001
+    with Session(engine) as s:
+        sid = s.exec(
+            select(ScenarioRow.id).join(Bag).join(Dataset).where(Dataset.name == dataset)
+        ).first()
+    assert sid is not None
+    return int(sid)
+
+
+def test_plan_without_a_checkpoint_uses_the_newest(engine) -> None:
+    from server.usecases.planning import bev_png
+
+    campus, lab = _first_scenario(engine, "campus"), _first_scenario(engine, "lab")
+    res = run("plan", "--scenario", str(campus), "--planner", "bc")
+    assert res.exit_code == 2
+    assert "no bc checkpoint; train one with `sidewalk train bc --dataset NAME`" in res.stderr
+    assert "Traceback" not in res.output
+    names = {}
+    for kind in ("bc", "hybrid"):
+        res = run("train", kind, "--dataset", "campus", "--json", *TINY_SET)
+        assert res.exit_code == 0, res.output
+        names[kind] = json.loads(res.stdout)["name"]
+    for planner, name in names.items():
+        res = run("plan", "--scenario", str(campus), "--planner", planner, "--json")
+        assert res.exit_code == 0, res.output
+        used = json.loads(res.stdout)["checkpoint"]
+        assert (used["name"], used["selected"]) == (name, "newest of dataset")
+        assert f"{planner}: using {planner} checkpoint '{name}'" in res.stderr
+        # lab has no checkpoint of its own: the newest of any dataset, and the message says so
+        res = run("plan", "--scenario", str(lab), "--planner", planner, "--json")
+        assert res.exit_code == 0, res.output
+        used = json.loads(res.stdout)["checkpoint"]
+        assert (used["name"], used["selected"], used["dataset"]) == (name, "newest", "campus")
+        assert "trained on 'campus'" in res.stderr
+    res = run(
+        "plan", "--scenario", str(lab), "--planner", "bc", "--set", f"checkpoint={names['bc']}"
+    )
+    assert res.exit_code == 0 and "using" not in res.stderr  # named: nothing to announce
+    res = run("plan", "--scenario", str(campus), "--planner", "straight_line", "--json")
+    assert json.loads(res.stdout)["checkpoint"] is None
+    assert bev_png(engine, campus, ["bc", "hybrid"], []).startswith(b"\x89PNG")

@@ -9,8 +9,8 @@ from pydantic import ConfigDict, StringConstraints
 from sqlmodel import Field, SQLModel
 
 from server.api.models import NO_NUL
-from server.api.security import Role
 from server.db.models import JobKind, JobStatus
+from server.usecases.tokens import Role
 
 Text = Annotated[str, StringConstraints(pattern=NO_NUL, min_length=1, max_length=200)]
 

@@ -1,8 +1,9 @@
 """The REST API's view of the settings: ``server.settings.Settings`` reads the environment
 (``SIDEWALK_API_HOST``, ``SIDEWALK_API_PORT``, ``SIDEWALK_API_CORS_ORIGINS``,
-``SIDEWALK_API_MAX_BODY_BYTES``, ``SIDEWALK_ANNOTATION_TAGS``, ``SIDEWALK_DATA_ROOTS``,
-``SIDEWALK_JOBS_*``); this typed model is what the app is built from, so tests can pass their
-own."""
+``SIDEWALK_API_MAX_BODY_BYTES``, ``SIDEWALK_API_SESSION_TTL_H``,
+``SIDEWALK_API_TRUSTED_ORIGINS``, ``SIDEWALK_ANNOTATION_TAGS``, ``SIDEWALK_DATA_ROOTS``,
+``SIDEWALK_JOBS_*``, ``SIDEWALK_PLAN_*``); this typed model is what the app is built from, so
+tests can pass their own."""
 
 from __future__ import annotations
 
@@ -38,6 +39,14 @@ class ApiSettings(BaseModel):
     jobs_workers: int = Field(default=1, ge=1)
     jobs_scheduler: str | None = None
     jobs_stale_s: float = Field(default=15.0, gt=0)
+    session_ttl_h: float = Field(default=12.0, gt=0)  # h, a cookie session's lifetime
+    # Origins besides the server's own (scheme://host:port of the request) whose writes a
+    # cookie session accepts.
+    trusted_origins: list[str] = Field(default_factory=list)
+    plan_workers: int = Field(default=2, ge=1)  # threads running "plan now"
+    plan_max_queued: int = Field(default=8, ge=0)  # plans waiting for a worker; more: 429
+    plan_timeout_s: float = Field(default=30.0, gt=0)  # s before a plan request answers 504
+    plan_cache_size: int = Field(default=256, ge=0)  # plan results kept (LRU); 0: none
 
     @classmethod
     def from_settings(cls) -> ApiSettings:
@@ -58,6 +67,12 @@ class ApiSettings(BaseModel):
             jobs_workers=s.job_workers,
             jobs_scheduler=s.jobs_scheduler,
             jobs_stale_s=s.jobs_stale_s,
+            session_ttl_h=s.api_session_ttl_h,
+            trusted_origins=s.api_trusted_origins,
+            plan_workers=s.plan_workers,
+            plan_max_queued=s.plan_max_queued,
+            plan_timeout_s=s.plan_timeout_s,
+            plan_cache_size=s.plan_cache_size,
         )
 
     @property

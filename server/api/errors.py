@@ -12,6 +12,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from server.usecases import errors as usecase
+
 log = logging.getLogger("sidewalk.api")
 
 CODES = {
@@ -26,11 +28,13 @@ CODES = {
     429: "too_many_requests",
     500: "internal_error",
     503: "unavailable",
+    504: "timeout",
 }
 
 
 class ApiError(StarletteHTTPException):
-    """An HTTP error with an explicit code and detail (raised by handlers and services)."""
+    """An HTTP error with an explicit code and detail, raised by handlers and dependencies
+    (use cases raise ``server.usecases.errors`` instead, mapped by ``STATUS``)."""
 
     def __init__(
         self,
@@ -45,6 +49,26 @@ class ApiError(StarletteHTTPException):
         self.code = code or CODES.get(status_code, "error")
         self.message = message
         self.extra = detail
+
+
+# The one place a use case's refusal becomes an HTTP status (the CLI's exit codes: server.cli).
+STATUS: dict[type[usecase.UseCaseError], int] = {
+    usecase.NotFound: 404,
+    usecase.InvalidInput: 422,
+    usecase.Conflict: 409,
+    usecase.Forbidden: 403,
+    usecase.Busy: 429,
+    usecase.Unavailable: 503,
+}
+RETRY_AFTER_S = {429: 30, 503: 30}  # seconds a client should wait before trying again
+
+
+def status_of(exc: usecase.UseCaseError) -> int:
+    """The HTTP status of a use-case error (its nearest class in ``STATUS``)."""
+    for cls in type(exc).__mro__:
+        if cls in STATUS:
+            return STATUS[cls]  # type: ignore[index]
+    return 400
 
 
 def not_found(message: str) -> ApiError:
@@ -116,6 +140,19 @@ async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     return error_response(exc.status_code, message, detail=detail, headers=headers)
 
 
+async def _usecase_error(_request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, usecase.UseCaseError)
+    status = status_of(exc)
+    retry = RETRY_AFTER_S.get(status)
+    return error_response(
+        status,
+        exc.message,
+        code=exc.code,
+        detail=exc.detail,
+        headers={"Retry-After": str(retry)} if retry else None,
+    )
+
+
 async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     errors = [
@@ -135,6 +172,7 @@ async def _unexpected(_request: Request, exc: Exception) -> JSONResponse:
 def install(app: FastAPI) -> None:
     """Register the handlers that give every error the one format."""
     app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(usecase.UseCaseError, _usecase_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(Exception, _unexpected)
 
@@ -159,6 +197,10 @@ _EXAMPLES: dict[int, tuple[str, Any]] = {
     429: ("too many requests; retry after the Retry-After header's seconds", None),
     500: ("internal server error", "OperationalError"),
     503: ("the database is unreachable", None),
+    504: (
+        "planner 'move_base' on scenario 42 did not finish within 30 s (SIDEWALK_PLAN_TIMEOUT_S)",
+        {"planner": "move_base", "scenario_id": 42, "timeout_s": 30.0},
+    ),
 }
 BODY = (400, 413, 422)  # what a route with a JSON body adds: unreadable, too big, invalid
 

@@ -12,7 +12,7 @@ from fastapi.routing import APIRoute
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server import __version__
-from server.api import errors
+from server.api import errors, web
 from server.api.config import ApiSettings
 from server.api.deps import access_guard
 from server.api.routes import (
@@ -24,9 +24,18 @@ from server.api.routes import (
     jobs,
     planners,
     results,
+    review,
     scenarios,
+    scenes,
+    session,
+    timeline,
     tokens,
 )
+from server.usecases.plan_now import PlanQueue, PlanQueueConfig
+
+# The REST API lives under one versioned prefix so the dashboard can own every other path
+# (its routes are deep links); /healthz stays at the root for load balancers and scripts.
+API_PREFIX = "/api/v1"
 
 
 def custom_generate_unique_id(route: APIRoute) -> str:
@@ -72,17 +81,27 @@ class InFlightLimit:
     connection while waiting for a thread whose holder waits for a connection: a stall until
     the pool's 30 s timeout, then 500s (seen at 100 clients). Bounded below the pool's size,
     every admitted request can finish. Event streams hold no connection between polls and
-    are exempt, so a dashboard's open streams never starve requests.
+    are exempt, so a dashboard's open streams never starve requests. "Plan now" requests
+    (``.../plan``) wait for a plan worker holding no connection, so they have a bound of
+    their own, ``plan_limit``: slow plans never take the places other requests need.
     """
 
-    def __init__(self, app: ASGIApp, limit: int) -> None:
+    def __init__(self, app: ASGIApp, limit: int, plan_limit: int | None = None) -> None:
         self.app = app
         self.limit = limit
+        self.plan_limit = plan_limit or limit
         self._sem: asyncio.Semaphore | None = None
+        self._plan_sem: asyncio.Semaphore | None = None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["path"].endswith("/events"):
             await self.app(scope, receive, send)
+            return
+        if scope["path"].endswith("/plan"):
+            if self._plan_sem is None:
+                self._plan_sem = asyncio.Semaphore(self.plan_limit)
+            async with self._plan_sem:
+                await self.app(scope, receive, send)
             return
         if self._sem is None:
             self._sem = asyncio.Semaphore(self.limit)
@@ -111,6 +130,10 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     finally:
         if runner is not None:
             runner.stop()
+        app.state.plan_queue.close()
+        from server.viz.export import close_viewers
+
+        close_viewers(app.state)  # the viser servers started on first use, if any
 
 
 def create_app(settings: ApiSettings | None = None) -> FastAPI:
@@ -125,11 +148,25 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         ),
         lifespan=lifespan,
         generate_unique_id_function=custom_generate_unique_id,
+        openapi_url=f"{API_PREFIX}/openapi.json",
+        docs_url=f"{API_PREFIX}/docs",
+        redoc_url=None,
     )
     app.state.api_settings = settings
+    app.state.plan_queue = PlanQueue(
+        PlanQueueConfig(
+            workers=settings.plan_workers,
+            max_queued=settings.plan_max_queued,
+            cache_size=settings.plan_cache_size,
+        )
+    )
     errors.install(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
-    app.add_middleware(InFlightLimit, limit=settings.max_in_flight)
+    app.add_middleware(
+        InFlightLimit,
+        limit=settings.max_in_flight,
+        plan_limit=settings.plan_workers + settings.plan_max_queued,
+    )
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware
 
@@ -147,14 +184,21 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         datasets,
         bags,
         scenarios,
+        scenes,
+        timeline,
         planners,
         results,
         annotations,
         jobs,
         tokens,
+        review,
+        session,
     ):
         api.include_router(module.router)
-    app.include_router(api)
+    app.include_router(api, prefix=API_PREFIX)
+    # Signing in and out carry no credentials of their own, so no access guard (session.py).
+    app.include_router(session.sign_in_router, prefix=API_PREFIX)
+    web.install(app, API_PREFIX)  # last: the dashboard answers every other GET
     return app
 
 

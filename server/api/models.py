@@ -62,7 +62,7 @@ class HealthPublic(SQLModel):
         description="'ok', or 'error: <exception>' when it is unreachable", schema_extra=_ex("ok")
     )
     revision: str | None = Field(
-        default=None, description="the Alembic revision of the database", schema_extra=_ex("0005")
+        default=None, description="the Alembic revision of the database", schema_extra=_ex("0006")
     )
 
 
@@ -164,7 +164,9 @@ class ScorePublic(SQLModel):
     frechet: float | None = Field(description="metres (secondary)", schema_extra=_ex(0.412))
     ade: float | None = Field(description="metres (secondary)", schema_extra=_ex(0.121))
     fde: float | None = Field(description="metres (secondary)", schema_extra=_ex(0.0))
-    compliant: bool = Field(description="Hausdorff <= 1 m", schema_extra=_ex(True))
+    compliant: bool = Field(
+        description="Hausdorff <= ε (SIDEWALK_EPS_M, 1 m by default)", schema_extra=_ex(True)
+    )
     duration_s: float = Field(description="planner wall time", schema_extra=_ex(0.0093))
 
 
@@ -217,6 +219,27 @@ class PlanRequest(SQLModel):
     )
 
 
+class CheckpointUsedPublic(SQLModel):
+    id: int = Field(schema_extra=_ex(3))
+    name: str = Field(schema_extra=_ex("bc-demo-campus-1a2b3c4d"))
+    kind: str = Field(schema_extra=_ex("bc"))
+    dataset: str = Field(description="the dataset it was trained on", schema_extra=_ex("campus"))
+    content_hash: str | None = Field(
+        description="SHA-256 of its weights and training config: its identity",
+        schema_extra=_ex("9f2c" * 16),
+    )
+    created_at: str = Field(schema_extra=_ex("2026-12-17T10:00:00+00:00"))
+    selected: Literal["parameter", "newest of dataset", "newest"] = Field(
+        description="named by the checkpoint parameter, or the newest of its kind",
+        schema_extra=_ex("newest of dataset"),
+    )
+    description: str = Field(
+        schema_extra=_ex(
+            "bc checkpoint 'bc-demo-campus-1a2b3c4d' (the newest bc checkpoint of dataset 'campus')"
+        )
+    )
+
+
 class PlanPublic(SQLModel):
     scenario_id: int = Field(schema_extra=_ex(42))
     planner: str = Field(schema_extra=_ex("move_base"))
@@ -230,8 +253,21 @@ class PlanPublic(SQLModel):
     )
     duration_s: float = Field(schema_extra=_ex(0.0093))
     compliant: bool = Field(schema_extra=_ex(True))
-    failed: bool = Field(schema_extra=_ex(False))
+    status: Literal["ok", "partial", "failed"] = Field(
+        description="ok: reaches the goal; partial: stops short, scored as planned; "
+        "failed: no path, hausdorff null and never compliant",
+        schema_extra=_ex("ok"),
+    )
+    reason: str = Field(
+        description="why the plan is partial or failed; empty when ok", schema_extra=_ex("")
+    )
+    failed: bool = Field(description="status == 'failed'", schema_extra=_ex(False))
     synthetic: bool = Field(schema_extra=_ex(True))
+    checkpoint: CheckpointUsedPublic | None = Field(
+        default=None,
+        description="bc / hybrid: the checkpoint used (without a checkpoint parameter, the "
+        "newest of the scenario's dataset, else the newest); null for other planners",
+    )
 
 
 # Results
@@ -279,8 +315,10 @@ class SummaryPublic(SQLModel):
     )
     median: float | None = Field(description="metres", schema_extra=_ex(0.52))
     p90: float | None = Field(description="metres", schema_extra=_ex(2.91))
-    eps: float = Field(default=1.0, schema_extra=_ex(1.0))
-    deviation: float = Field(default=3.0, schema_extra=_ex(3.0))
+    eps: float = Field(description="ε used, metres (SIDEWALK_EPS_M)", schema_extra=_ex(1.0))
+    deviation: float = Field(
+        description="deviation threshold used, metres (SIDEWALK_DEVIATION_M)", schema_extra=_ex(3.0)
+    )
 
 
 class PlannerCompliancePublic(SQLModel):

@@ -38,6 +38,8 @@ POINTS_FILE = "points.i16"
 # +-327 m of range (a VLP-16 reaches 100 m). Points beyond are dropped at ingest.
 POINT_SCALE_M = 0.01
 POINT_LIMIT_M = 327.0
+# Scans queued for the decoding thread at most; each may keep its bag chunk (~1 MB) alive.
+MAX_SCANS_IN_FLIGHT = 16
 
 
 class BagArraysError(RuntimeError):
@@ -71,13 +73,26 @@ class BagArraysWriter:
         # writes scans in order while the main thread reads the bag.
         self._io = ThreadPoolExecutor(max_workers=1)
         self._pending: deque[tuple[int, Future[int]]] = deque()
+        self._decoded_one = False
         self.scan_errors: list[ValueError] = []
 
     def add_scan(self, t_ns: int, make_points: Callable[[], np.ndarray]) -> None:
         """Queue one scan. ``make_points()`` returns (n, 4) int16 x, y, z in centimetres in
         base_link and intensity; a ``ValueError`` from it skips the scan (see scan_errors)."""
-        self._pending.append((t_ns, self._io.submit(self._decode_write, make_points)))
-        while len(self._pending) > 16:  # bounded memory: at most 16 scans in flight
+        if self._decoded_one:
+            fut = self._io.submit(self._decode_write, make_points)
+        else:
+            # Until one scan has decoded, decode here: the first decode pays one-off costs that
+            # hold the GIL (numba loading its compiled kernel, ~0.5 s), which the calling
+            # thread had better pay alone than while contending with the worker for the GIL.
+            fut = Future()
+            try:
+                fut.set_result(self._decode_write(make_points))
+                self._decoded_one = True
+            except ValueError as exc:
+                fut.set_exception(exc)
+        self._pending.append((t_ns, fut))
+        while len(self._pending) > MAX_SCANS_IN_FLIGHT:  # bounded memory
             self._collect_one()
 
     def _decode_write(self, make_points: Callable[[], np.ndarray]) -> int:

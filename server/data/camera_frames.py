@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -37,7 +38,7 @@ def nearest_frame(arrays: BagArrays, bag_path: Path, topic: str, t_ns: int) -> C
     with AnyReader([bag_path]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
         for conn, t, raw in reader.messages(connections=conns, start=t_frame, stop=t_frame + 1):
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg: Any = reader.deserialize(raw, conn.msgtype)
             return CameraFrame(topic, t, i, str(msg.format), bytes(np.asarray(msg.data)))
     msg = f"{bag_path}: no {topic} message at t={t_frame} ns (was the bag changed after ingest?)"
     raise LookupError(msg)

@@ -16,6 +16,7 @@ import os
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import closing
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -23,9 +24,11 @@ from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import Reader as Ros1Reader
 from rosbags.rosbag1 import ReaderError
+from sqlalchemy import insert
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.data.bag_arrays import (
     POINT_LIMIT_M,
@@ -34,9 +37,18 @@ from server.data.bag_arrays import (
     BagArraysError,
     BagArraysWriter,
 )
+from server.data.bag_stream import iter_raw
 from server.data.frames import yaw_from_quaternion
 from server.data.odometry_wire import ODOMETRY_MD5, parse_odometry
-from server.data.pointcloud import decode_to_base_cm
+from server.data.pointcloud import BaseCmDecoder
+from server.data.ros1_wire import (
+    JOY_MD5,
+    PEOPLE_MD5,
+    POINTCLOUD2_MD5,
+    parse_joy,
+    parse_people,
+    parse_pointcloud2,
+)
 from server.data.scenarios import ScenarioParams, build_scenario, extract_scenarios, path_length_m
 from server.data.sidecar import (
     SITUATIONS_FILE,
@@ -47,7 +59,13 @@ from server.data.sidecar import (
     read_tags,
 )
 from server.data.tf_tree import StaticTfTree, extrinsics_matrix
-from server.data.topic_map import Extrinsics, TopicMap, load_topic_map, recognise_robot
+from server.data.topic_map import (
+    Extrinsics,
+    RobotTopics,
+    TopicMap,
+    load_topic_map,
+    recognise_robot,
+)
 from server.db.models import Bag, BagLabel, Dataset, Scenario, ScenarioLabel
 
 log = logging.getLogger(__name__)
@@ -57,6 +75,8 @@ ODOM_TYPE = "nav_msgs/msg/Odometry"
 CLOUD_TYPE = "sensor_msgs/msg/PointCloud2"
 JOY_TYPE = "sensor_msgs/msg/Joy"
 ROS1_MAGIC = b"#ROSBAG V2.0\n"
+# How the main pass reads each wanted connection ("fast": straight from the wire bytes).
+_CAMERA, _FAST_ODOM, _ODOM, _FAST_CLOUD, _CLOUD, _FAST_JOY, _JOY, _FAST_PEOPLE, _PEOPLE = range(9)
 
 
 class IngestError(RuntimeError):
@@ -112,9 +132,11 @@ def find_bags(paths: Iterable[Path]) -> list[Path]:
     return out
 
 
-def sha256_file(path: Path, chunk_bytes: int = 16 << 20) -> str:
-    """SHA-256 of a file. Large chunks: hashing and reading release the GIL, and few chunks
-    mean few waits for the GIL when this runs beside the ingest loop."""
+def sha256_file(path: Path, chunk_bytes: int = 4 << 20) -> str:
+    """SHA-256 of a file. Reading and hashing release the GIL; 4 MB chunks stay in the CPU
+    cache between the copy and the hash (16 MB ones cost a sixth more CPU), yet are few
+    enough that waiting for the GIL beside the ingest loop costs little. Not memory-mapped:
+    a bag truncated while it is read must fail the read, not kill the process (SIGBUS)."""
     digest = hashlib.sha256()
     buf = bytearray(chunk_bytes)
     view = memoryview(buf)
@@ -242,66 +264,17 @@ def _read_bag(
         people_conns = conns(people_topic)
         wanted = odom_conns + lidar_conns + joy_conns + people_conns
         wanted += [c for c in reader.connections if c.id in camera_ids]
-        total = max(sum(c.msgcount for c in wanted), 1)
-
-        lidar_ids = {c.id for c in lidar_conns}
-        odom_ids = {c.id for c in odom_conns}
-        fast_odom_ids = {c.id for c in odom_conns if c.digest == ODOMETRY_MD5}
-        joy_ids = {c.id for c in joy_conns}
-        people_ids = {c.id for c in people_conns}
-        T_base_lidar: dict[str, np.ndarray] = {}
-        extrinsics_source: dict[str, str] = {}
-        done = 0
-        for conn, t_bag, raw in reader.messages(connections=wanted):
-            done += 1
-            if progress is not None and done % 500 == 0:
-                progress(path.name, done / total)
-            cid = conn.id
-            if cid in camera_ids:
-                # Indexed by bag time, not deserialised: the frame is fetched later by time.
-                writer.add_camera(camera_ids[cid], t_bag)
-                continue
-            if cid in fast_odom_ids:
-                stamp, x, y, yaw, v, w = parse_odometry(raw)
-                writer.add_odom(stamp if stamp > 0 else t_bag, x, y, yaw, v, w)
-                continue
-            msg = reader.deserialize(raw, conn.msgtype)
-            if cid in odom_ids:
-                p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-                yaw = float(yaw_from_quaternion(q.x, q.y, q.z, q.w))
-                writer.add_odom(_stamp_ns(msg, t_bag), p.x, p.y, yaw, tw.linear.x, tw.angular.z)
-            elif cid in lidar_ids:
-                frame = msg.header.frame_id.lstrip("/") or "velodyne"
-                if frame not in T_base_lidar:
-                    T = tree.lookup(robot.base_frame, frame)
-                    if T is None:
-                        ext = opts.lidar_extrinsics or robot.lidar_extrinsics
-                        T = extrinsics_matrix(ext)
-                        src = "--lidar-extrinsics" if opts.lidar_extrinsics else "robot default"
-                        extrinsics_source[frame] = src
-                        warnings.append(
-                            f"no TF from '{frame}' to '{robot.base_frame}' in /tf or /tf_static: "
-                            f"using {src} extrinsics xyz_m={list(ext.xyz_m)} "
-                            f"rpy_deg={list(ext.rpy_deg)}"
-                        )
-                    else:
-                        extrinsics_source[frame] = "tf"
-                    T_base_lidar[frame] = T
-                writer.add_scan(
-                    _stamp_ns(msg, t_bag),
-                    partial(
-                        decode_to_base_cm, msg, T_base_lidar[frame], POINT_SCALE_M, POINT_LIMIT_M
-                    ),
-                )
-            elif cid in joy_ids:
-                writer.add_joy(_stamp_ns(msg, t_bag), np.asarray(msg.axes), np.asarray(msg.buttons))
-            elif cid in people_ids:
-                names = [p.name for p in msg.people]
-                xyv = np.array(
-                    [[p.position.x, p.position.y, p.velocity.x, p.velocity.y] for p in msg.people],
-                    dtype=np.float32,
-                ).reshape(-1, 4)
-                writer.add_people(_stamp_ns(msg, t_bag), names, xyv)
+        # One dispatch per message: what each wanted connection is, and how it is read.
+        # Later assignments win: cameras, then odometry, LiDAR, joystick, people.
+        kinds = {c.id: _FAST_PEOPLE if c.digest == PEOPLE_MD5 else _PEOPLE for c in people_conns}
+        kinds.update({c.id: _FAST_JOY if c.digest == JOY_MD5 else _JOY for c in joy_conns})
+        kinds.update(
+            {c.id: _FAST_CLOUD if c.digest == POINTCLOUD2_MD5 else _CLOUD for c in lidar_conns}
+        )
+        kinds.update({c.id: _FAST_ODOM if c.digest == ODOMETRY_MD5 else _ODOM for c in odom_conns})
+        kinds.update(dict.fromkeys(camera_ids, _CAMERA))
+        lidar = _LidarFrames(tree, robot, opts, warnings)
+        _main_pass(reader, wanted, kinds, camera_ids, writer, lidar, path.name, progress)
         writer.close()
         if writer.scan_errors:
             n_bad = len(writer.scan_errors)
@@ -324,8 +297,8 @@ def _read_bag(
             "has_lidar": bool(lidar_topic) and len(writer.scan_t_ns) > 0,
             "synthetic": synthetic or people_topic is not None,
             "extrinsics": {
-                f: {"source": extrinsics_source[f], "T_base_lidar": T.tolist()}
-                for f, T in T_base_lidar.items()
+                f: {"source": lidar.source[f], "T_base_lidar": T.tolist()}
+                for f, T in lidar.T_base_lidar.items()
             },
             "warnings": warnings,
             "bag_start_ns": reader.start_time,
@@ -333,6 +306,117 @@ def _read_bag(
         }
     finally:
         reader.close()
+
+
+class _LidarFrames:
+    """T_base_lidar per cloud frame: from TF, else the configured extrinsics (with a warning)."""
+
+    def __init__(
+        self, tree: StaticTfTree, robot: RobotTopics, opts: IngestOptions, warnings: list[str]
+    ) -> None:
+        self.tree, self.robot, self.opts, self.warnings = tree, robot, opts, warnings
+        self.T_base_lidar: dict[str, np.ndarray] = {}
+        self.source: dict[str, str] = {}
+        self._decoders: dict[str, BaseCmDecoder] = {}
+
+    def decoder(self, frame_id: str) -> BaseCmDecoder:
+        """The decoder into base_link centimetres for a cloud's ``header.frame_id``."""
+        decoder = self._decoders.get(frame_id)
+        if decoder is None:
+            T = self._T(frame_id.lstrip("/") or "velodyne")
+            decoder = self._decoders[frame_id] = BaseCmDecoder(T, POINT_SCALE_M, POINT_LIMIT_M)
+        return decoder
+
+    def _T(self, frame: str) -> np.ndarray:
+        T = self.T_base_lidar.get(frame)
+        if T is not None:
+            return T
+        base = self.robot.base_frame
+        T = self.tree.lookup(base, frame)
+        if T is None:
+            ext = self.opts.lidar_extrinsics or self.robot.lidar_extrinsics
+            T = extrinsics_matrix(ext)
+            src = "--lidar-extrinsics" if self.opts.lidar_extrinsics else "robot default"
+            self.source[frame] = src
+            self.warnings.append(
+                f"no TF from '{frame}' to '{base}' in /tf or /tf_static: "
+                f"using {src} extrinsics xyz_m={list(ext.xyz_m)} rpy_deg={list(ext.rpy_deg)}"
+            )
+        else:
+            self.source[frame] = "tf"
+        self.T_base_lidar[frame] = T
+        return T
+
+
+def _main_pass(
+    reader: AnyReader,
+    wanted: list[Any],
+    kinds: dict[int, int],
+    camera_ids: dict[int, str],
+    writer: BagArraysWriter,
+    lidar: _LidarFrames,
+    name: str,
+    progress: ProgressFn | None,
+) -> None:
+    """Every message of ``wanted`` into ``writer``, in rosbags' order.
+
+    The connections whose md5 has a direct wire reader skip the generic deserialiser; clouds
+    are decoded and written by the writer's worker thread while this one reads on.
+    """
+    bag1 = reader.readers[0]
+    assert isinstance(bag1, Ros1Reader)  # the file magic was checked
+    msgtypes = {c.id: c.msgtype for c in wanted}
+    total = max(sum(c.msgcount for c in wanted), 1)
+    done = 0
+    with closing(iter_raw(bag1, [c.id for c in wanted])) as messages:
+        for cid, t_bag, raw in messages:
+            done += 1
+            if progress is not None and done % 500 == 0:
+                progress(name, done / total)
+            kind = kinds[cid]
+            if kind == _CAMERA:
+                # Indexed by bag time, not deserialised: the frame is fetched later by time.
+                writer.add_camera(camera_ids[cid], t_bag)
+                continue
+            if kind == _FAST_ODOM:
+                stamp, x, y, yaw, v, w = parse_odometry(raw)
+                writer.add_odom(stamp if stamp > 0 else t_bag, x, y, yaw, v, w)
+                continue
+            if kind == _FAST_JOY:
+                stamp, axes, buttons = parse_joy(raw)
+                writer.add_joy(stamp if stamp > 0 else t_bag, axes, buttons)
+                continue
+            if kind == _FAST_PEOPLE:
+                stamp, names, xyv = parse_people(raw)
+                writer.add_people(stamp if stamp > 0 else t_bag, names, xyv)
+                continue
+            if kind == _FAST_CLOUD:
+                cloud: Any = parse_pointcloud2(raw)
+                stamp = cloud.stamp_ns if cloud.stamp_ns > 0 else t_bag
+                frame_id = cloud.frame_id
+            else:
+                msg: Any = reader.deserialize(bytes(raw), msgtypes[cid])
+                stamp = _stamp_ns(msg, t_bag)
+                if kind == _ODOM:
+                    p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+                    yaw = float(yaw_from_quaternion(q.x, q.y, q.z, q.w))
+                    writer.add_odom(stamp, p.x, p.y, yaw, tw.linear.x, tw.angular.z)
+                    continue
+                if kind == _JOY:
+                    writer.add_joy(stamp, np.asarray(msg.axes), np.asarray(msg.buttons))
+                    continue
+                if kind == _PEOPLE:
+                    people = msg.people
+                    xyv = np.array(
+                        [[h.position.x, h.position.y, h.velocity.x, h.velocity.y] for h in people],
+                        dtype=np.float32,
+                    ).reshape(-1, 4)
+                    writer.add_people(stamp, [h.name for h in people], xyv)
+                    continue
+                cloud, frame_id = msg, msg.header.frame_id
+            # A direct cloud's payload is a view into its bag chunk: the writer bounds the
+            # scans in flight, and so the chunks kept alive.
+            writer.add_scan(stamp, partial(lidar.decoder(frame_id), cloud))
 
 
 def ingest_bag(
@@ -494,6 +578,7 @@ def _store(
     t0 = int(meta["t0_ns"])
     with Session(engine) as session:
         ds = _get_or_create_dataset(session, dataset)
+        assert ds.id is not None  # flushed
         # A row whose arrays were deleted is stale: replace it (its scenarios cascade away).
         for stale in session.exec(
             select(Bag).where(
@@ -526,12 +611,15 @@ def _store(
         )
         session.add(bag)
         session.flush()
+        assert bag.id is not None
         for s in situations:
             session.add(
                 BagLabel(bag_id=bag.id, label=s.label, t_start_s=s.t_start_s, t_end_s=s.t_end_s)
             )
         t_ns = arrays.odom_t_ns
-        rows: list[Scenario] = []
+        tag_set = set(tags)
+        tag_labels = sorted(tag_set)
+        rows: list[dict[str, Any]] = []
         for idx in indices:
             sc = build_scenario(
                 arrays, idx.odom_index, idx.goal_index, history_s=sp.history_s, with_scans=False
@@ -543,33 +631,42 @@ def _store(
                 {s.label for s in situations if s.t_start_s <= t_goal_s and s.t_end_s >= t_s}
             )
             rows.append(
-                Scenario(
-                    bag_id=bag.id,
-                    k=idx.k,
-                    t_s=t_s,
-                    t_ns=int(t_ns[idx.odom_index]),
-                    odom_index=idx.odom_index,
-                    goal_index=idx.goal_index,
-                    x_odom=float(sc.pose_odom[0]),
-                    y_odom=float(sc.pose_odom[1]),
-                    yaw_odom=float(sc.pose_odom[2]),
-                    goal_x_odom=float(sc.goal_odom[0]),
-                    goal_y_odom=float(sc.goal_odom[1]),
-                    goal_x_robot=float(sc.goal_robot[0]),
-                    goal_y_robot=float(sc.goal_robot[1]),
-                    demo_length_m=path_length_m(sc.demo_robot),
-                    labels=sorted(set(tags)) + [x for x in sit_labels if x not in set(tags)],
-                )
+                {
+                    "bag_id": bag.id,
+                    "k": idx.k,
+                    "t_s": t_s,
+                    "t_ns": int(t_ns[idx.odom_index]),
+                    "odom_index": idx.odom_index,
+                    "goal_index": idx.goal_index,
+                    "x_odom": float(sc.pose_odom[0]),
+                    "y_odom": float(sc.pose_odom[1]),
+                    "yaw_odom": float(sc.pose_odom[2]),
+                    "goal_x_odom": float(sc.goal_odom[0]),
+                    "goal_y_odom": float(sc.goal_odom[1]),
+                    "goal_x_robot": float(sc.goal_robot[0]),
+                    "goal_y_robot": float(sc.goal_robot[1]),
+                    "demo_length_m": path_length_m(sc.demo_robot),
+                    "labels": tag_labels + [x for x in sit_labels if x not in tag_set],
+                }
             )
-        session.add_all(rows)
-        session.flush()
-        tag_set = set(tags)
-        for row in rows:
-            for lab in row.labels:
-                src = "tag" if lab in tag_set else "situation"
-                session.add(ScenarioLabel(scenario_id=row.id, label=lab, source=src))
+        # Bulk statements, not ORM objects: building and flushing thousands of SQLModel rows
+        # costs more than the rest of ingest's bookkeeping. Ids come back in row order.
+        if rows:
+            ids = session.scalars(
+                insert(Scenario).returning(col(Scenario.id), sort_by_parameter_order=True), rows
+            ).all()
+            labels = [
+                {
+                    "scenario_id": sid,
+                    "label": lab,
+                    "source": "tag" if lab in tag_set else "situation",
+                }
+                for sid, row in zip(ids, rows, strict=True)
+                for lab in row["labels"]
+            ]
+            if labels:
+                session.execute(insert(ScenarioLabel), labels)
         session.commit()
-        assert bag.id is not None
         return bag.id, len(rows)
 
 

@@ -8,6 +8,7 @@ big-endian clouds all decode. ``row_step`` padding between rows is honoured.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -61,7 +62,10 @@ def cloud_dtype(fields: Sequence[PointFieldLike], point_step: int, is_bigendian:
 
 def cloud_points(msg: Any) -> np.ndarray:
     """The cloud as a structured array (one row per point, any layout)."""
-    dtype = cloud_dtype(msg.fields, int(msg.point_step), bool(msg.is_bigendian))
+    return _points(msg, cloud_dtype(msg.fields, int(msg.point_step), bool(msg.is_bigendian)))
+
+
+def _points(msg: Any, dtype: np.dtype) -> np.ndarray:
     width, height = int(msg.width), int(msg.height)
     point_step, row_step = int(msg.point_step), int(msg.row_step)
     data = np.asarray(msg.data, dtype=np.uint8)
@@ -120,20 +124,25 @@ def _to_base_cm_kernel(
     has_intensity: bool,
     R: np.ndarray,
     t: np.ndarray,
-    lim: float,
+    lim: np.float32,
     out: np.ndarray,
 ) -> int:
     """One pass over (possibly strided) little-endian fields; float32 arithmetic in the same
-    order as the numpy path, so both give identical results. Returns the points kept."""
+    order as the numpy path, so both give identical results. Returns the points kept.
+
+    No separate finiteness test: a NaN or infinite x, y or z makes every transformed
+    coordinate NaN or infinite, and ``abs(b) < lim`` is false for both."""
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
+    t0, t1, t2 = t[0], t[1], t[2]
     m = 0
     for k in range(x.shape[0]):
         xv, yv, zv = x[k], y[k], z[k]
-        if not (np.isfinite(xv) and np.isfinite(yv) and np.isfinite(zv)):
-            continue
-        b0 = xv * R[0, 0] + R[0, 1] * yv + R[0, 2] * zv + t[0]
-        b1 = xv * R[1, 0] + R[1, 1] * yv + R[1, 2] * zv + t[1]
-        b2 = xv * R[2, 0] + R[2, 1] * yv + R[2, 2] * zv + t[2]
-        if abs(b0) >= lim or abs(b1) >= lim or abs(b2) >= lim:
+        b0 = xv * r00 + r01 * yv + r02 * zv + t0
+        b1 = xv * r10 + r11 * yv + r12 * zv + t1
+        b2 = xv * r20 + r21 * yv + r22 * zv + t2
+        if not (abs(b0) < lim and abs(b1) < lim and abs(b2) < lim):
             continue
         out[m, 0] = np.int16(np.rint(b0))
         out[m, 1] = np.int16(np.rint(b1))
@@ -152,26 +161,68 @@ def decode_to_base_cm(
     Reads the fields straight from the message buffer (strided views, no float copy of the
     cloud); drops non-finite points and points beyond ``limit_m``. Little-endian float32
     x, y, z (the Velodyne driver's layout) take a compiled single pass; any other layout the
-    vectorised numpy path, with identical results.
+    vectorised numpy path, with identical results. For many clouds from one sensor,
+    ``BaseCmDecoder`` gives the same without redoing the per-sensor work per cloud.
     """
-    pts = cloud_points(msg)
-    names = pts.dtype.names or ()
-    _require_xyz(names)
-    R = (np.asarray(T_base_sensor[:3, :3], dtype=np.float64) / scale_m).astype(np.float32)
-    t = (np.asarray(T_base_sensor[:3, 3], dtype=np.float64) / scale_m).astype(np.float32)
-    lim = np.float32(limit_m / scale_m)
-    fields = [pts.dtype.fields[a][0] for a in ("x", "y", "z")]
-    inten_dt = pts.dtype.fields["intensity"][0] if "intensity" in names else None
-    if all(f == np.dtype("<f4") for f in fields) and (
-        inten_dt is None or (inten_dt.isnative and inten_dt.kind in "fiu" and not inten_dt.shape)
-    ):
+    return BaseCmDecoder(T_base_sensor, scale_m, limit_m)(msg)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    dtype: np.dtype  # one point
+    missing_axis: PointCloudError | None  # raised after the payload checks, as before
+    compiled: bool  # little-endian float32 x, y, z and a plain numeric intensity, if any
+    has_intensity: bool
+
+
+class BaseCmDecoder:
+    """``decode_to_base_cm`` for one sensor: the scaled transform is computed once, and the
+    point dtype and path once per distinct layout (a bag's clouds share one), not per cloud."""
+
+    def __init__(self, T_base_sensor: np.ndarray, scale_m: float, limit_m: float) -> None:
+        T = np.asarray(T_base_sensor, dtype=np.float64)
+        self.R = (T[:3, :3] / scale_m).astype(np.float32)
+        self.t = (T[:3, 3] / scale_m).astype(np.float32)
+        self.lim = np.float32(limit_m / scale_m)
+        self._layouts: dict[tuple[Any, ...], _Layout] = {}
+
+    def _layout(self, msg: Any) -> _Layout:
+        fields = tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields)
+        key = (fields, int(msg.point_step), bool(msg.is_bigendian))
+        layout = self._layouts.get(key)
+        if layout is None:  # a bad description raises again for every cloud that has it
+            dtype = cloud_dtype(msg.fields, key[1], key[2])
+            names = dtype.names or ()
+            try:
+                _require_xyz(names)
+            except PointCloudError as exc:
+                layout = self._layouts[key] = _Layout(dtype, exc, False, False)
+                return layout
+            by_name = dtype.fields
+            assert by_name is not None  # a structured dtype
+            inten_dt = by_name["intensity"][0] if "intensity" in names else None
+            f32 = np.dtype("<f4")
+            compiled = all(by_name[a][0] == f32 for a in ("x", "y", "z")) and (
+                inten_dt is None
+                or (inten_dt.isnative and inten_dt.kind in "fiu" and not inten_dt.shape)
+            )
+            layout = self._layouts[key] = _Layout(dtype, None, compiled, inten_dt is not None)
+        return layout
+
+    def __call__(self, msg: Any) -> np.ndarray:
+        layout = self._layout(msg)
+        pts = _points(msg, layout.dtype)
+        if layout.missing_axis is not None:
+            raise PointCloudError(*layout.missing_axis.args)
+        if not layout.compiled:
+            return _to_base_cm_numpy(pts, layout.dtype.names or (), self.R, self.t, self.lim)
         out = np.empty((pts.shape[0], 4), dtype="<i2")
-        inten = pts["intensity"] if inten_dt is not None else pts["x"]
+        x = pts["x"]
+        inten = pts["intensity"] if layout.has_intensity else x
         m = _to_base_cm_kernel(
-            pts["x"], pts["y"], pts["z"], inten, inten_dt is not None, R, t, lim, out
+            x, pts["y"], pts["z"], inten, layout.has_intensity, self.R, self.t, self.lim, out
         )
         return out[:m]
-    return _to_base_cm_numpy(pts, names, R, t, lim)
 
 
 def _to_base_cm_numpy(

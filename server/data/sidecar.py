@@ -91,6 +91,6 @@ def read_situations(path: Path) -> dict[str, list[Situation]]:
     return out
 
 
-def labels_for(bag_file: str, table: dict[str, list]) -> list:  # type: ignore[type-arg]
+def labels_for(bag_file: str, table: dict[str, list]) -> list:
     """The rows of a sidecar table that belong to ``bag_file``."""
     return list(table.get(_key(bag_file), []))

@@ -98,7 +98,7 @@ def load_topic_map(path: Path | None = None) -> TopicMap:
             cameras=_tuple(entry, "cameras", where),
             signature=_tuple(entry, "signature", where),
             base_frame=str(entry.get("base_frame", "base_link")),
-            lidar_extrinsics=Extrinsics(xyz, rpy),  # type: ignore[arg-type]
+            lidar_extrinsics=Extrinsics(xyz, rpy),
         )
     synthetic = doc.get("synthetic", {}) or {}
     digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()

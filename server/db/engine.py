@@ -13,6 +13,8 @@ from typing import Any
 
 from sqlalchemy import event
 from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.engine.interfaces import DBAPIConnection
+from sqlalchemy.pool import ConnectionPoolEntry
 from sqlmodel import Session, create_engine
 
 from server.settings import get_settings
@@ -69,7 +71,7 @@ def make_engine(url: str) -> Engine:
         )
 
         @event.listens_for(engine, "connect")
-        def _sqlite_pragmas(dbapi_conn, _record) -> None:  # type: ignore[no-untyped-def]
+        def _sqlite_pragmas(dbapi_conn: DBAPIConnection, _record: ConnectionPoolEntry) -> None:
             cur = dbapi_conn.cursor()
             cur.execute("PRAGMA journal_mode=WAL")
             cur.execute("PRAGMA foreign_keys=ON")
@@ -79,7 +81,8 @@ def make_engine(url: str) -> Engine:
     elif url.startswith("postgresql"):
         # The timestamp columns hold UTC wall-clock times without a zone (as on SQLite); a
         # session in the server's own zone would shift every aware datetime on the way in.
-        options = " ".join(filter(None, [make_url(url).query.get("options"), "-c timezone=UTC"]))
+        given = make_url(url).query.get("options") or ()
+        options = " ".join([*([given] if isinstance(given, str) else given), "-c timezone=UTC"])
         engine = create_engine(url, pool_pre_ping=True, connect_args={"options": options}, **common)
     else:
         engine = create_engine(url, pool_pre_ping=True, **common)

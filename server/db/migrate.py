@@ -10,20 +10,30 @@ from alembic.config import Config
 from alembic import command
 from server.settings import get_settings
 
-# The repository root holds alembic/ (editable install), as the project layout requires.
-ALEMBIC_DIR = Path(__file__).resolve().parents[2] / "alembic"
+_HERE = Path(__file__).resolve().parent
+# The migration scripts' home is the top-level alembic/ of a checkout, where revisions are
+# written; a built wheel carries that folder inside the package as server/db/migrations
+# (setup.py maps it there), because nothing outside the package is installed.
+INSTALLED_DIR = _HERE / "migrations"
+CHECKOUT_DIR = _HERE.parents[1] / "alembic"
+
+
+def script_dir() -> Path:
+    """The folder of ``env.py`` and ``versions/``: the installed copy, else the checkout's."""
+    for candidate in (INSTALLED_DIR, CHECKOUT_DIR):
+        if (candidate / "env.py").is_file():
+            return candidate
+    msg = (
+        f"Alembic migration scripts not found: neither {INSTALLED_DIR} (a wheel install) nor "
+        f"{CHECKOUT_DIR} (a source checkout) holds env.py; reinstall Sidewalk"
+    )
+    raise RuntimeError(msg)
 
 
 def alembic_config(url: str | None = None) -> Config:
-    """An Alembic config pointing at ``alembic/`` and the database in force."""
-    if not ALEMBIC_DIR.is_dir():
-        msg = (
-            f"Alembic scripts not found at {ALEMBIC_DIR}: "
-            "install Sidewalk from a checkout (pip install -e .)"
-        )
-        raise RuntimeError(msg)
+    """An Alembic config pointing at the migration scripts and the database in force."""
     cfg = Config()
-    cfg.set_main_option("script_location", str(ALEMBIC_DIR))
+    cfg.set_main_option("script_location", str(script_dir()))
     cfg.set_main_option("sqlalchemy.url", (url or get_settings().db_url).replace("%", "%%"))
     return cfg
 

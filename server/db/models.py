@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any, Literal, get_args
 
-from sqlalchemy import JSON, BigInteger, Column, Index, UniqueConstraint
+from sqlalchemy import JSON, BigInteger, Column, Index, LargeBinary, UniqueConstraint
 from sqlmodel import Field, SQLModel
 
 
@@ -123,9 +123,30 @@ class Score(SQLModel, table=True):
     frechet: float | None = None
     ade: float | None = None
     fde: float | None = None
+    # The plan's status (server.planners.base.PlanStatus): "failed" scores hausdorff = inf.
+    status: str = Field(default="ok", sa_column_kwargs={"server_default": "ok"})
+    reason: str = Field(default="", sa_column_kwargs={"server_default": ""})  # "" when ok
     duration_s: float
     n_path: int
     created_at: datetime = Field(default_factory=_now)
+
+
+class ScorePath(SQLModel, table=True):
+    """The planned path a Score was computed from, kept for the review dashboard's layers.
+
+    ``xy_robot`` holds the (N, 2) float64 array (m, robot frame at t) as little-endian bytes
+    (``server.eval.stored_paths``): exactly the points the Hausdorff distance was computed on,
+    so the pair of points realising it is recovered exactly. A table apart from Score, so the
+    aggregate queries over scores never read these blobs.
+    """
+
+    __table_args__ = (UniqueConstraint("scenario_id", "planner_config_id"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    scenario_id: int = Field(foreign_key="scenario.id", ondelete="CASCADE")
+    planner_config_id: int = Field(foreign_key="plannerconfig.id", index=True, ondelete="CASCADE")
+    n_points: int
+    xy_robot: bytes = Field(sa_column=Column(LargeBinary, nullable=False))
 
 
 class LearningSplit(SQLModel, table=True):
@@ -154,6 +175,10 @@ class Checkpoint(SQLModel, table=True):
     config: dict[str, Any] = Field(sa_column=Column(JSON, nullable=False))
     metrics: dict[str, Any] = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
     code_version: str
+    # SHA-256 of the weights and training config (server.learn.checkpoints.content_hash): the
+    # checkpoint's identity; learned planners' results are keyed on it, not on the name.
+    content_hash: str | None = Field(default=None, index=True)
+    # When the current content was trained (retraining under the same name moves it).
     created_at: datetime = Field(default_factory=_now)
 
 
@@ -193,6 +218,20 @@ class ApiToken(SQLModel, table=True):
     created_at: datetime = Field(default_factory=_now)
     last_used_at: datetime | None = None
     revoked: bool = False
+
+
+class WebSession(SQLModel, table=True):
+    """A browser's sign-in: a token exchanged once for an HttpOnly cookie (``POST /session``).
+
+    Only the SHA-256 of the cookie's secret is stored; the session acts with its token's role
+    and ends with it (revoked token, ``DELETE /session``, or ``expires_at``).
+    """
+
+    id: int | None = Field(default=None, primary_key=True)
+    token_id: int = Field(foreign_key="apitoken.id", index=True, ondelete="CASCADE")
+    session_hash: str = Field(index=True, unique=True)  # hex SHA-256 of the cookie's secret
+    created_at: datetime = Field(default_factory=_now)
+    expires_at: datetime = Field(index=True)
 
 
 class Annotation(SQLModel, table=True):

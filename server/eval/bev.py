@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -12,6 +12,23 @@ from server.data.scenarios import Scenario
 from server.planners.base import PlanResult
 
 PLAN_COLOURS = ("red", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:cyan")
+REASON_CHARS = 60  # a failed plan's reason is cut to this in the legend
+
+
+def plan_label(name: str, plan: PlanResult, score_m: float | None) -> str:
+    """The legend entry of one plan: its name, status and Hausdorff distance."""
+    label = name
+    if plan.layers.hybrid is not None:
+        label += f" [{plan.layers.hybrid.vote}]"
+    if plan.status == "failed":
+        reason = plan.reason
+        if len(reason) > REASON_CHARS:
+            reason = reason[: REASON_CHARS - 3] + "..."
+        return f"{label}: no path ({reason})"
+    parts = ["partial"] if plan.status == "partial" else []
+    if score_m is not None and math.isfinite(score_m):
+        parts.append(f"H={score_m:.2f} m")
+    return f"{label} ({', '.join(parts)})" if parts else label
 
 
 def render_bev(
@@ -24,17 +41,19 @@ def render_bev(
 ) -> Path:
     """Write a PNG (or SVG, by suffix) of the scenario in the robot frame at t.
 
-    The first plan that carries a ``costmap`` layer provides the background; ``people`` layers
-    (lists of objects with ``x_m``, ``y_m``, ``vx_mps``, ``vy_mps``, ``radius_m``) are drawn
-    as circles with velocity arrows.
+    The first plan with a ``costmap`` layer provides the background and the first with a
+    ``people`` layer the people (circles with velocity arrows). A plan is drawn solid when
+    ``ok``, dashed with its end marked when ``partial``; a ``failed`` plan has no line, only a
+    legend entry "no path" with its reason. ``scores`` are Hausdorff distances (m) by plan name.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
 
     fig, ax = plt.subplots(figsize=(6.0, 6.0), dpi=110)
-    costmap = next((p.layers["costmap"] for p in plans.values() if "costmap" in p.layers), None)
+    costmap = next((p.layers.costmap for p in plans.values() if p.layers.costmap is not None), None)
     if costmap is not None:
         h, w = costmap.cost.shape
         x0, y0 = costmap.origin_xy_robot
@@ -56,12 +75,10 @@ def render_bev(
         ax.scatter(
             pts[band, 0], pts[band, 1], s=0.6, c="tab:blue", alpha=0.5, label="LiDAR (last scan)"
         )
-    people: list[Any] = next(
-        (list(p.layers["people"]) for p in plans.values() if "people" in p.layers), []
-    )
+    people = next((p.layers.people for p in plans.values() if p.layers.people is not None), ())
     for person in people:
         ax.add_patch(
-            plt.Circle(
+            Circle(
                 (person.x_m, person.y_m),
                 max(person.radius_m, 0.2),
                 fill=False,
@@ -82,11 +99,14 @@ def render_bev(
     ax.plot(demo[:, 0], demo[:, 1], color="green", lw=2.2, label="demonstration")
     for (name, plan), colour in zip(plans.items(), PLAN_COLOURS * 4, strict=False):
         path = plan.path_robot
-        label = name if scores is None or name not in scores else f"{name} (H={scores[name]:.2f} m)"
-        if path.shape[0]:
-            ax.plot(path[:, 0], path[:, 1], color=colour, lw=1.6, label=label)
+        label = plan_label(name, plan, None if scores is None else scores.get(name))
+        if plan.status == "failed":
+            ax.plot([], [], color=colour, ls="none", marker="x", ms=8, mew=2, label=label)
+        elif plan.status == "partial":
+            ax.plot(path[:, 0], path[:, 1], color=colour, lw=1.6, ls="--", label=label)
+            ax.plot(path[-1:, 0], path[-1:, 1], color=colour, marker="o", ms=6, mfc="none")
         else:
-            ax.plot([], [], color=colour, label=f"{label}: no plan")
+            ax.plot(path[:, 0], path[:, 1], color=colour, lw=1.6, label=label)
     ax.plot([0], [0], marker="^", color="black", ms=8)
     ax.plot(
         [scenario.goal_robot[0]],

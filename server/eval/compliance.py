@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from server.settings import PAPER_DEVIATION_M, PAPER_EPS_M
+
 __all__ = [
     "DEFAULT_DEVIATION_M",
     "DEFAULT_EPS_M",
@@ -30,8 +32,8 @@ __all__ = [
     "summarise",
 ]
 
-DEFAULT_EPS_M = 1.0
-DEFAULT_DEVIATION_M = 3.0
+DEFAULT_EPS_M = PAPER_EPS_M
+DEFAULT_DEVIATION_M = PAPER_DEVIATION_M
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,7 @@ def default_thresholds(max_m: float = 10.0, step_m: float = 0.05) -> NDArray[np.
     if step_m <= 0 or max_m < 0:
         raise ValueError("need step_m > 0 and max_m >= 0")
     count = int(round(max_m / step_m))
-    return np.round(np.arange(count + 1) * step_m, 9)
+    return np.round(np.arange(count + 1, dtype=np.float64) * step_m, 9)
 
 
 def cdf(distances: ArrayLike, thresholds: ArrayLike | None = None) -> NDArray[np.float64]:

@@ -24,10 +24,12 @@ from server.data.bag_arrays import BagArrays
 from server.data.queries import dataset_id
 from server.data.scenarios import build_scenario
 from server.db.models import Bag, PlannerConfig, Scenario, Score
+from server.db.query import select_columns
 from server.eval.executors import Executor, make_executor
 from server.eval.hausdorff import hausdorff
+from server.eval.stored_paths import PATH_KEY, encode_path, insert_paths, split_paths
 from server.eval.trajectory_metrics import ade_fde, frechet_resampled
-from server.planners.base import config_dict, config_hash
+from server.planners.base import PlanResult, config_dict, config_hash
 from server.planners.registry import make_planner
 
 CHUNK = 256  # scenarios per work item: small enough to resume finely, large enough to amortise
@@ -57,6 +59,9 @@ class EvalOutcome:
     n_already: int
     elapsed_s: float
     stopped: bool = False  # should_stop() ended it before every scenario was scored
+    # bc / hybrid: the checkpoint used (server.learn.checkpoints.CheckpointInfo.to_dict: name,
+    # content_hash, selected = "parameter" | "newest of dataset" | "newest"); else None
+    checkpoint: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -69,9 +74,10 @@ class _Work:
 
 
 def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float | None]:
-    """The paper's metric plus the secondary ones for a planned path against a demonstration.
+    """The paper's metric plus the secondary ones for a path against a demonstration.
 
-    A failed plan (no points) scores Hausdorff = inf: never compliant, always a deviation.
+    For a planner's answer use :func:`score_plan`, which applies the status rule; this scores
+    a bare path (e.g. one supplied to ``sidewalk score``). An empty path scores Hausdorff = inf.
     """
     if len(path_robot) == 0:
         return {"hausdorff": math.inf, "frechet": None, "ade": None, "fde": None}
@@ -84,6 +90,29 @@ def score_path(path_robot: Any, demo_robot: Any) -> dict[str, float | None]:
     }
 
 
+def score_plan(result: PlanResult, demo_robot: Any) -> dict[str, Any]:
+    """The one scoring rule for every planner's :class:`PlanResult`.
+
+    - ``failed``: Hausdorff = inf (null in JSON) and no secondary metric (None): never
+      compliant, always a deviation, whatever the planner;
+    - ``partial``: the path is scored as planned, and the status flags it;
+    - ``ok``: the path is scored.
+
+    Returns ``{"hausdorff", "frechet", "ade", "fde", "status", "reason"}``, the fields of a
+    stored ``Score`` row that come from the plan.
+    """
+    if result.status == "failed":
+        metrics: dict[str, float | None] = {
+            "hausdorff": math.inf,
+            "frechet": None,
+            "ade": None,
+            "fde": None,
+        }
+    else:
+        metrics = score_path(result.path_robot, demo_robot)
+    return {**metrics, "status": result.status, "reason": result.reason}
+
+
 def _run_work(work: _Work) -> list[dict[str, Any]]:
     planner = make_planner(work.planner, work.config)
     arrays = BagArrays(Path(work.arrays_dir))
@@ -94,9 +123,10 @@ def _run_work(work: _Work) -> list[dict[str, Any]]:
         out.append(
             {
                 "scenario_id": sid,
-                **score_path(result.path_robot, sc.demo_robot),
+                **score_plan(result, sc.demo_robot),
                 "duration_s": result.duration_s,
                 "n_path": int(result.path_robot.shape[0]),
+                PATH_KEY: encode_path(result.path_robot),  # stored apart (G2: review layers)
             }
         )
     return out
@@ -125,6 +155,7 @@ def store_scores(engine: Engine, planner_config_id: int, scores: Sequence[dict[s
     """Insert scores, ignoring any (scenario, config) already stored; returns how many were new."""
     if not scores:
         return 0
+    scores, paths = split_paths(scores)  # G2: rows may carry their path (PATH_KEY)
     rows = [
         Score(planner_config_id=planner_config_id, **r).model_dump(exclude={"id"}) for r in scores
     ]
@@ -134,7 +165,9 @@ def store_scores(engine: Engine, planner_config_id: int, scores: Sequence[dict[s
         from sqlalchemy.dialects.sqlite import insert
     stmt = insert(Score).on_conflict_do_nothing(index_elements=["scenario_id", "planner_config_id"])
     with engine.begin() as conn:
-        return int(conn.execute(stmt, rows).rowcount or 0)
+        n_new = int(conn.execute(stmt, rows).rowcount or 0)
+        insert_paths(conn, planner_config_id, paths)  # G2: the scored paths, same transaction
+        return n_new
 
 
 def count_scores(session: Session, dataset_id_: int, planner_config_id: int) -> int:
@@ -209,6 +242,13 @@ def evaluate(
         if stop():
             break
         planner = make_planner(spec.name, dict(spec.overrides), spec.config_file)
+        # A learned planner (server.learn) built without a checkpoint parameter moves to the
+        # newest checkpoint of this dataset; duck-typed, as eval sits below learn.
+        bind = getattr(planner, "bind_to_dataset", None)
+        if bind is not None:
+            planner = bind(engine, ds_id)
+        info = getattr(planner, "checkpoint_info", None)
+        used: dict[str, Any] | None = None if info is None else info.to_dict()
         t_start = time.perf_counter()
         with Session(engine) as session:
             pc = planner_config_row(session, spec.name, planner.config)
@@ -216,7 +256,7 @@ def evaluate(
             assert pc_id is not None
             done_ids = select(Score.scenario_id).where(Score.planner_config_id == pc_id)
             rows = session.exec(
-                select(
+                select_columns(
                     Scenario.id,
                     Scenario.odom_index,
                     Scenario.goal_index,
@@ -225,7 +265,7 @@ def evaluate(
                 )
                 .join(Bag)
                 .where(Bag.dataset_id == ds_id, col(Scenario.id).not_in(done_ids))
-                .order_by(Scenario.bag_id, Scenario.k)
+                .order_by(col(Scenario.bag_id), col(Scenario.k))
             ).all()
             n_all = count_scenarios(session, ds_id)
         works: list[_Work] = []
@@ -257,6 +297,7 @@ def evaluate(
                 n_all - total,
                 time.perf_counter() - t_start,
                 stopped=n_done < total,
+                checkpoint=used,
             )
         )
     return outcomes

@@ -26,7 +26,7 @@ Early break is typically near-linear on paths (about 1 ms for two 20,000-point p
 15x faster than :class:`scipy.spatial.cKDTree`), but its worst case is O(N*M), e.g. many
 equidistant points where no scan can stop early. So for large inputs (N * M above
 ``KDTREE_MIN_PRODUCT``) :func:`hausdorff` runs it on a budget of ``EVALS_PER_POINT * (N + M)``
-distance evaluations and, when that runs out, switches to exact cKDTree nearest-neighbour
+distance evaluations and, when that runs out, switches to exact KDTree nearest-neighbour
 queries. :func:`hausdorff_many` never switches.
 """
 
@@ -37,7 +37,7 @@ from collections.abc import Sequence
 import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree  # cKDTree underneath; the compiled cKDTree has no types
 
 __all__ = [
     "EVALS_PER_POINT",
@@ -47,9 +47,9 @@ __all__ = [
     "hausdorff_many",
 ]
 
-#: Above this N * M the early-break kernel runs on a budget and may hand over to cKDTree.
+#: Above this N * M the early-break kernel runs on a budget and may hand over to KDTree.
 KDTREE_MIN_PRODUCT = 5_000 * 5_000
-#: Budget, in point-distance evaluations per input point, before handing over to cKDTree.
+#: Budget, in point-distance evaluations per input point, before handing over to KDTree.
 #: Building and querying the trees costs about this much (measured on 5k-20k point paths).
 EVALS_PER_POINT = 200
 _NO_BUDGET = 2**62
@@ -240,7 +240,7 @@ def _raise_nonfinite(a: NDArray[np.float64], b: NDArray[np.float64]) -> None:
 
 
 def _budget(a: NDArray[np.float64], b: NDArray[np.float64]) -> int:
-    """Evaluation budget of the early-break kernel before falling back to cKDTree."""
+    """Evaluation budget of the early-break kernel before falling back to KDTree."""
     n, m = a.shape[0], b.shape[0]
     if n * m <= KDTREE_MIN_PRODUCT:
         return _NO_BUDGET  # worst case O(N*M) is cheap: never worth building trees
@@ -248,7 +248,7 @@ def _budget(a: NDArray[np.float64], b: NDArray[np.float64]) -> int:
 
 
 def _directed_kdtree(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-    dist, _ = cKDTree(b).query(a, k=1)
+    dist, _ = KDTree(b).query(a, k=1)
     return float(dist.max())
 
 
@@ -325,7 +325,7 @@ class _Flattener:
         self.buf = np.empty((0, 2), dtype=np.float64)
 
     def __call__(
-        self, paths: Sequence[ArrayLike], first: int
+        self, paths: Sequence[ArrayLike] | np.ndarray, first: int
     ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         if isinstance(paths, np.ndarray) and paths.ndim == 3:
             return self._block(paths, first)
@@ -373,7 +373,7 @@ _CHUNK_PAIRS = 2048
 
 
 def hausdorff_many(
-    paths_a: Sequence[ArrayLike], paths_b: Sequence[ArrayLike]
+    paths_a: Sequence[ArrayLike] | np.ndarray, paths_b: Sequence[ArrayLike] | np.ndarray
 ) -> NDArray[np.float64]:
     """Undirected Hausdorff distance for each pair ``(paths_a[k], paths_b[k])``, in metres.
 
@@ -386,7 +386,7 @@ def hausdorff_many(
 
     Chunks of pairs are flattened into contiguous arrays with row offsets and processed
     in parallel (numba ``prange``). Every pair uses the early-break kernel, also for very
-    large paths (no cKDTree switch here).
+    large paths (no KDTree switch here).
 
     Raises:
         ValueError: if the batches differ in length or any path is malformed; the message

@@ -12,7 +12,13 @@ from sqlmodel import Session, select
 
 from server.data.queries import dataset_id
 from server.db.models import LearningSplit
-from server.eval.compliance import cdf, default_thresholds, summarise
+from server.eval.compliance import (
+    DEFAULT_DEVIATION_M,
+    DEFAULT_EPS_M,
+    cdf,
+    default_thresholds,
+    summarise,
+)
 from server.eval.results import ScoreRow, load_scores
 
 LEARNING_PLANNERS = ("move_base", "bc", "hybrid")
@@ -44,8 +50,8 @@ def write_learning_report(
     *,
     split: str = "default",
     planners: Sequence[str] = LEARNING_PLANNERS,
-    eps: float = 1.0,
-    deviation: float = 3.0,
+    eps: float = DEFAULT_EPS_M,
+    deviation: float = DEFAULT_DEVIATION_M,
 ) -> LearningReport:
     """Write ``learning_cdf.png/svg`` and ``learning_summary.md/csv`` into ``out_dir``."""
     with Session(engine) as session:

@@ -21,7 +21,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from server.eval.compliance import ComplianceSummary, breakdown, cdf, default_thresholds, summarise
+from server.eval.compliance import (
+    DEFAULT_DEVIATION_M,
+    DEFAULT_EPS_M,
+    ComplianceSummary,
+    breakdown,
+    cdf,
+    default_thresholds,
+    summarise,
+)
 from server.eval.results import ScoreRow
 
 SCORE_COLUMNS = (
@@ -185,8 +193,8 @@ def write_report(
     dataset: str,
     out_dir: Path,
     *,
-    eps: float = 1.0,
-    deviation: float = 3.0,
+    eps: float = DEFAULT_EPS_M,
+    deviation: float = DEFAULT_DEVIATION_M,
 ) -> ReportFiles:
     """Write the figure, tables and exports of ``rows`` into ``out_dir`` (created)."""
     if not rows:

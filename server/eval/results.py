@@ -5,10 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, col, select
+from sqlmodel import Session, col
 
 from server.db.models import Bag, Dataset, PlannerConfig, Scenario, Score
-from server.eval.compliance import ComplianceSummary, breakdown, summarise
+from server.db.query import select_columns
+from server.eval.compliance import (
+    DEFAULT_DEVIATION_M,
+    DEFAULT_EPS_M,
+    ComplianceSummary,
+    breakdown,
+    summarise,
+)
 
 
 @dataclass(frozen=True)
@@ -37,7 +44,7 @@ def load_scores(
     """All scores of a dataset (optionally only some planner configs), in scenario order."""
     with Session(engine) as session:
         q = (
-            select(
+            select_columns(
                 Score,
                 Scenario.t_s,
                 Scenario.labels,
@@ -47,12 +54,12 @@ def load_scores(
                 PlannerConfig.planner,
                 Bag.id,
             )
-            .join(Scenario, Score.scenario_id == Scenario.id)
-            .join(Bag, Scenario.bag_id == Bag.id)
-            .join(Dataset, Bag.dataset_id == Dataset.id)
-            .join(PlannerConfig, Score.planner_config_id == PlannerConfig.id)
+            .join(Scenario, col(Score.scenario_id) == Scenario.id)
+            .join(Bag, col(Scenario.bag_id) == Bag.id)
+            .join(Dataset, col(Bag.dataset_id) == Dataset.id)
+            .join(PlannerConfig, col(Score.planner_config_id) == PlannerConfig.id)
             .where(Dataset.name == dataset)
-            .order_by(Bag.id, Scenario.k, Score.planner_config_id)
+            .order_by(col(Bag.id), col(Scenario.k), col(Score.planner_config_id))
         )
         if planner_config_ids is not None:
             q = q.where(col(Score.planner_config_id).in_(planner_config_ids))
@@ -94,7 +101,11 @@ class SummaryTable:
 
 
 def summary_table(
-    rows: list[ScoreRow], planner_config_id: int, *, eps: float = 1.0, deviation: float = 3.0
+    rows: list[ScoreRow],
+    planner_config_id: int,
+    *,
+    eps: float = DEFAULT_EPS_M,
+    deviation: float = DEFAULT_DEVIATION_M,
 ) -> SummaryTable:
     """Group one planner config's scores by bag and by label."""
     mine = [r for r in rows if r.planner_config_id == planner_config_id]

@@ -93,7 +93,7 @@ def _frechet_sq(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
                 best = max(min(up, diag, row[j - 1]), d)
             diag = up
             row[j] = best
-    return row[m - 1]
+    return float(row[m - 1])
 
 
 def discrete_frechet(a: ArrayLike, b: ArrayLike) -> float:

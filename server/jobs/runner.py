@@ -1,4 +1,5 @@
-"""The job runner: a thread in the API server that claims jobs and runs them.
+"""The job runner: a thread in the API server that claims jobs and runs their use case
+(``server.usecases.evaluation.evaluate_dataset``, ``server.usecases.ingest.ingest_paths``).
 
 At most ``max_concurrent`` jobs run at once (each in its own thread, its planners in the
 executor's processes); the others wait as ``queued``. Every few seconds the runner beats the
@@ -26,12 +27,12 @@ from sqlmodel import Session, col, select
 
 from server.db.models import Job
 from server.eval.evaluate import JOB_CHUNK
-from server.eval.executors import ExecutorError, make_executor
 from server.jobs import store
+from server.usecases.errors import Unavailable, UseCaseError
 
 log = logging.getLogger("sidewalk.jobs")
 
-MAX_ATTEMPTS = 3  # a job whose executor broke (a worker killed) is retried this often
+MAX_ATTEMPTS = 3  # a job whose executor broke (a worker killed: Unavailable) is retried this often
 
 
 @dataclass(frozen=True)
@@ -175,7 +176,7 @@ class JobRunner:
                 self._set(job_id, status="cancelled", finished_at=store.now())
             else:  # the server is stopping: hand the job back for the next runner
                 self._set(job_id, status="queued", runner=None, heartbeat_at=None)
-        except ExecutorError as exc:
+        except Unavailable as exc:
             log.warning("job %s: %s (attempt %s)", job_id, exc, attempts)
             with Session(self.engine) as session:
                 row = session.get(Job, job_id)
@@ -187,6 +188,9 @@ class JobRunner:
                 self._set(
                     job_id, status="failed", finished_at=store.now(), error=str(exc), result=result
                 )
+        except UseCaseError as exc:  # the request went stale (a dataset deleted...)
+            log.warning("job %s: %s", job_id, exc)
+            self._set(job_id, status="failed", finished_at=store.now(), error=exc.message)
         except Exception as exc:
             log.exception("job %s failed", job_id)
             self._set(
@@ -200,10 +204,11 @@ class JobRunner:
         self, job_id: int, params: dict[str, Any], should_stop: Callable[[], bool]
     ) -> dict[str, Any]:
         from server.data.queries import dataset_id
-        from server.eval.evaluate import PlannerSpec, count_scores, evaluate
+        from server.eval.evaluate import PlannerSpec, count_scores
+        from server.usecases.evaluation import evaluate_dataset
 
         specs = [
-            PlannerSpec(p["name"], tuple((p.get("params") or {}).items()))
+            PlannerSpec(p["name"], tuple(sorted((p.get("params") or {}).items())))
             for p in params["planners"]
         ]
         with Session(self.engine) as session:
@@ -220,20 +225,18 @@ class JobRunner:
             produced += n
             self._set(job_id, n_done=base + produced)
 
-        executor = make_executor(workers=self.config.workers, scheduler=self.config.scheduler)
-        try:
-            outcomes = evaluate(
-                params["dataset"],
-                specs,
-                engine=self.engine,
-                home=self.home,
-                executor=executor,
-                chunk=self.config.chunk,
-                on_stored=on_stored,
-                should_stop=should_stop,
-            )
-        finally:
-            executor.close()
+        run = evaluate_dataset(
+            self.engine,
+            params["dataset"],
+            specs,
+            jobs=self.config.workers,
+            scheduler=self.config.scheduler,
+            chunk=self.config.chunk,
+            on_stored=on_stored,
+            should_stop=should_stop,
+            summarise=False,
+            home=self.home,
+        )
         with Session(self.engine) as session:
             job = session.get(Job, job_id)
             assert job is not None
@@ -246,33 +249,54 @@ class JobRunner:
                 "n_already": o.n_already,
                 "elapsed_s": round(o.elapsed_s, 3),
             }
-            for o in outcomes
+            for o in run.outcomes
         ]
-        result["executor"] = executor.name
+        result["executor"] = run.executor
         return {"result": result}
 
     def _ingest(
         self, job_id: int, params: dict[str, Any], should_stop: Callable[[], bool]
     ) -> dict[str, Any]:
-        from server.data.ingest import find_bags, ingest_paths
+        from server.data.ingest import find_bags
+        from server.usecases.ingest import IngestProgress, ingest_paths
 
-        bags = find_bags([Path(p) for p in params["paths"]])
-        outcomes = []
-        self._set(job_id, n_done=0, n_done_at_start=0, n_total=len(bags))
-        for k, bag in enumerate(bags):
-            if should_stop():
-                break
-            for o in ingest_paths([bag], params["dataset"], engine=self.engine, home=self.home):
-                outcomes.append(
-                    {
-                        "file": o.path.name,
-                        "status": o.status,
-                        "message": o.message or None,
-                        "bag_id": o.bag_id,
-                        "n_scenarios": o.n_scenarios,
-                    }
-                )
-            self._set(job_id, n_done=k + 1, result={"bags": outcomes})
+        paths = [Path(p) for p in params["paths"]]
+        outcomes: list[dict[str, Any]] = []
+        self._set(job_id, n_done=0, n_done_at_start=0, n_total=len(find_bags(paths)))
+
+        def on_progress(p: IngestProgress) -> None:
+            o = p.outcome
+            if o is None:
+                return
+            outcomes.append(
+                {
+                    "file": o.path.name,
+                    "status": o.status,
+                    "message": o.message or None,
+                    "bag_id": o.bag_id,
+                    "n_scenarios": o.n_scenarios,
+                }
+            )
+            self._set(job_id, n_done=p.index + 1, result={"bags": outcomes})
+
+        report = ingest_paths(
+            self.engine,
+            paths,
+            params["dataset"],
+            progress=on_progress,
+            should_stop=should_stop,
+            home=self.home,
+        )
+        for p in report.missing:  # removed since the job was queued
+            outcomes.append(
+                {
+                    "file": p.name,
+                    "status": "failed",
+                    "message": f"{p}: no such file or folder",
+                    "bag_id": None,
+                    "n_scenarios": 0,
+                }
+            )
         failed = [o for o in outcomes if o["status"] == "failed"]
         values: dict[str, Any] = {"result": {"bags": outcomes}}
         if failed:

@@ -1,5 +1,7 @@
-"""Job rows: create, read, cancel, claim; and the progress a client sees (done, rate, ETA).
+"""Batch jobs: queue, read, cancel and claim them; what a client sees (done, rate, ETA).
 
+A job is a use case (an evaluation, an ingest) queued for the runner (``server.jobs.runner``)
+instead of run now; the API's ``/jobs`` and ``/datasets/import`` call these functions.
 Claiming is a compare-and-set ``UPDATE … WHERE status …`` so two servers on one database
 never run the same job, and a job whose runner stopped heart-beating (killed) is taken over.
 """
@@ -7,7 +9,6 @@ never run the same job, and a job whose runner stopped heart-beating (killed) is
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -18,27 +19,20 @@ from sqlmodel import Session, col, func, select
 
 from server.data.queries import dataset_id
 from server.db.models import JOB_FINAL_STATES, Bag, Dataset, Job
-from server.eval.evaluate import count_scenarios, count_scores, planner_config_row
+from server.eval.evaluate import PlannerSpec, count_scenarios, count_scores, planner_config_row
+from server.usecases.errors import Busy, Conflict, Forbidden, InvalidInput, NotFound
 
 
-class JobError(ValueError):
+class JobError(InvalidInput):
     """A job request that cannot be accepted (unknown dataset, nothing to do...)."""
 
 
-class QueueFullError(RuntimeError):
+class QueueFullError(Busy):
     """Too many jobs are waiting already."""
 
 
-class JobStateError(RuntimeError):
+class JobStateError(Conflict):
     """The job is in a state that does not allow the operation (cancel a finished job)."""
-
-
-@dataclass(frozen=True)
-class PlannerRequest:
-    """One planner of an evaluate job, as validated by the caller."""
-
-    name: str
-    params: dict[str, Any] = field(default_factory=dict)
 
 
 def now() -> datetime:
@@ -62,19 +56,42 @@ def _check_queue(session: Session, max_queued: int) -> None:
 def create_evaluate_job(
     session: Session,
     dataset: str,
-    planners: Sequence[PlannerRequest],
-    configs: Sequence[Any],
+    planners: Sequence[PlannerSpec],
     *,
     created_by: str | None,
     max_queued: int,
 ) -> Job:
-    """Queue an evaluation of ``dataset`` with ``planners`` (their built ``configs``)."""
+    """Queue an evaluation of ``dataset`` with ``planners``, each built now so a bad name or
+    parameter is refused before anything is queued (``JobError`` naming ``planners.K``)."""
+    from server.usecases.planning import build_spec
+
     if not planners:
         raise JobError("planners is empty: name at least one (see GET /planners)")
     try:
         ds_id = dataset_id(session, dataset)
     except LookupError as exc:
         raise JobError(str(exc)) from exc
+    configs, pins = [], []
+    for k, spec in enumerate(planners):
+        try:
+            built = build_spec(spec, loc=("body", "planners", k, "params"))
+            pin: dict[str, str] = {}
+            if hasattr(built, "checkpoint_info"):  # bc / hybrid: see server.learn.checkpoints
+                from server.learn.checkpoints import bind_to_dataset, pinned_params
+
+                # the dataset's newest checkpoint when none is named, pinned to its content so
+                # the job scores the planner configs it reports even if a retrain comes first
+                built = bind_to_dataset(built, session, ds_id)
+                pin = pinned_params(built)
+            configs.append(built.config)
+            pins.append(pin)
+        except NotFound as exc:
+            raise JobError(
+                f"planners.{k}.name: {exc}",
+                detail=[{"loc": ["body", "planners", k, "name"], "msg": "unknown planner"}],
+            ) from exc
+        except InvalidInput as exc:
+            raise JobError(f"planners.{k}: {exc}", detail=exc.detail) from exc
     n_scen = count_scenarios(session, ds_id)
     if n_scen == 0:
         raise JobError(f"dataset '{dataset}' has no scenarios to evaluate")
@@ -88,7 +105,10 @@ def create_evaluate_job(
         kind="evaluate",
         params={
             "dataset": dataset,
-            "planners": [{"name": p.name, "params": p.params} for p in planners],
+            "planners": [
+                {"name": p.name, "params": {**dict(p.overrides), **pin}}
+                for p, pin in zip(planners, pins, strict=True)
+            ],
         },
         n_total=n_scen * len(planners),
         n_done=done,
@@ -136,10 +156,39 @@ def create_ingest_job(
     return job
 
 
+def create_import_job(
+    session: Session,
+    raw_path: str,
+    dataset: str,
+    *,
+    roots: Sequence[Path],
+    created_by: str | None,
+    max_queued: int,
+) -> Job:
+    """Queue the ingest of a bag or folder of bags from inside a data root.
+
+    The path is resolved (``..`` collapsed, symlinks followed) before it is checked: anything
+    outside the roots is ``Forbidden`` whether or not it exists.
+    """
+    from server.data.roots import OutsideRootsError, resolve_under_roots
+
+    try:
+        path = resolve_under_roots(raw_path, roots)
+    except OutsideRootsError as exc:
+        raise Forbidden(f"path: {exc}", code="outside_data_roots") from exc
+    except FileNotFoundError as exc:
+        raise NotFound(f"path: {exc}") from exc
+    except ValueError as exc:
+        raise JobError(f"path: {exc}") from exc
+    if path.is_file() and path.suffix != ".bag":
+        raise JobError(f"path: '{raw_path}' is not a .bag file or a folder")
+    return create_ingest_job(session, [path], dataset, created_by=created_by, max_queued=max_queued)
+
+
 def get_job(session: Session, job_id: int) -> Job:
     job = session.get(Job, job_id)
     if job is None:
-        raise LookupError(f"no job {job_id}")
+        raise NotFound(f"no job {job_id}")
     return job
 
 
@@ -251,3 +300,39 @@ def job_view(job: Job, *, synthetic: bool, at: datetime | None = None) -> dict[s
         "heartbeat_at": _aware(job.heartbeat_at),
         "synthetic": synthetic,
     }
+
+
+def view(session: Session, job_id: int) -> dict[str, Any]:
+    """One job as a client sees it (``NotFound`` for an unknown id)."""
+    job = get_job(session, job_id)
+    return job_view(job, synthetic=job_synthetic(session, job))
+
+
+def list_views(
+    session: Session,
+    *,
+    status: str | None = None,
+    kind: str | None = None,
+    limit: int = 50,
+    offset: int = 0,
+) -> tuple[list[dict[str, Any]], int]:
+    """Jobs newest first as clients see them, and the total count before paging."""
+    rows, count = list_jobs(session, status=status, kind=kind, limit=limit, offset=offset)
+    return [job_view(j, synthetic=job_synthetic(session, j)) for j in rows], count
+
+
+def job_results(session: Session, engine: Engine, job_id: int) -> dict[str, Any]:
+    """The compliance table of an evaluate job's planner configurations over what is scored
+    so far (complete once the job is ``done``)."""
+    from server.eval.results import load_scores
+    from server.usecases.reports import compliance
+
+    job = get_job(session, job_id)
+    if job.kind != "evaluate":
+        raise JobError(f"job {job_id} is an {job.kind} job; it has no scores")
+    pc_ids = [int(c["planner_config_id"]) for c in (job.result or {}).get("planner_configs", [])]
+    dataset = job.params["dataset"]
+    rows = load_scores(engine, dataset, pc_ids)
+    if not rows:
+        raise NotFound(f"job {job_id} has no scores yet (status {job.status})")
+    return compliance(rows, dataset)

@@ -28,13 +28,14 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, select
+from sqlmodel import Session, col
 
 from server.data.bag_arrays import BagArrays
 from server.data.queries import dataset_id
 from server.data.scenarios import build_scenario
 from server.db.models import Bag
 from server.db.models import Scenario as ScenarioRow
+from server.db.query import select_columns
 from server.learn.bev import BEVConfig, demo_waypoints, scenario_bev, scenario_state
 
 CACHE_FORMAT = 1  # bump when the files change meaning; old caches are then ignored
@@ -85,7 +86,7 @@ def _scenario_rows(engine: Engine, dataset: str) -> list[tuple[int, int, int, in
     with Session(engine) as session:
         ds_id = dataset_id(session, dataset)
         rows = session.exec(
-            select(
+            select_columns(
                 ScenarioRow.id,
                 ScenarioRow.bag_id,
                 ScenarioRow.odom_index,
@@ -95,7 +96,7 @@ def _scenario_rows(engine: Engine, dataset: str) -> list[tuple[int, int, int, in
             )
             .join(Bag)
             .where(Bag.dataset_id == ds_id)
-            .order_by(ScenarioRow.bag_id, ScenarioRow.k)
+            .order_by(col(ScenarioRow.bag_id), col(ScenarioRow.k))
         ).all()
     return [(int(a), int(b), int(c), int(d), str(e), float(f)) for a, b, c, d, e, f in rows]
 

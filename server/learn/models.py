@@ -78,6 +78,8 @@ class BCNet(nn.Module):
     """Behaviour cloning: (B, C, NX, NY) BEV + (B, D) state -> (B, K, 2) waypoints (robot frame,
     m). ``state[:, :2]`` must be the goal in metres (see server.learn.bev.scenario_state)."""
 
+    line_frac: torch.Tensor  # (K,) buffer k / K: the straight line's waypoints as goal fractions
+
     def __init__(self, spec: ModelSpec) -> None:
         super().__init__()
         self.spec = spec
@@ -88,8 +90,10 @@ class BCNet(nn.Module):
             nn.Linear(4 * spec.width, 2 * spec.n_waypoints),
         )
         # Start from the straight line exactly: the residual head begins at zero.
-        nn.init.zeros_(self.head[-1].weight)
-        nn.init.zeros_(self.head[-1].bias)
+        last = self.head[-1]
+        assert isinstance(last, nn.Linear)
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)
         frac = torch.arange(1, spec.n_waypoints + 1, dtype=torch.float32) / spec.n_waypoints
         self.register_buffer("line_frac", frac, persistent=False)
 

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from sqlalchemy.engine import Engine
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.data.bag_arrays import BagArrays
 from server.data.scenarios import build_scenario
@@ -46,43 +46,38 @@ class PlaybackError(ValueError):
 def _read_layers(
     result: PlanResult, planner: str, switching: SwitchingConfig
 ) -> tuple[str, dict[str, np.ndarray], float | None]:
-    """(raw vote, candidate paths by planner name, p_compliant) from a plan's layers."""
-    layers = result.layers or {}
-    missing = [key for key in ("vote", "paths") if key not in layers]
-    if missing:
-        has = ", ".join(map(repr, layers)) or "none"
+    """(raw vote, candidate paths by planner name, p_compliant) from a plan's hybrid layer."""
+    gate = result.layers.hybrid
+    if gate is None:
+        has = ", ".join(map(repr, result.layers.names())) or "none"
         msg = (
-            f"planner '{planner}' cannot be played back: its plan layers lack "
-            f"{' and '.join(repr(k) for k in missing)} (has: {has}); playback needs the raw "
-            "per-scenario vote and both candidate paths, as the hybrid planner returns them"
+            f"planner '{planner}' cannot be played back: its plan has no 'hybrid' layer "
+            f"(has: {has}); playback needs the raw per-scenario vote and both candidate "
+            "paths, as the hybrid planner returns them"
         )
         raise PlaybackError(msg)
-    paths = layers["paths"]
-    if not isinstance(paths, Mapping):
-        msg = f"planner '{planner}': layers['paths'] must map planner name -> (N, 2) path"
-        raise PlaybackError(msg)
-    lacking = [p for p in (switching.geometric, switching.learned) if p not in paths]
+    lacking = [p for p in (switching.geometric, switching.learned) if p not in gate.paths]
     if lacking:
         msg = (
-            f"planner '{planner}': layers['paths'] lacks {', '.join(map(repr, lacking))} "
-            f"(has: {', '.join(map(repr, paths)) or 'none'})"
+            f"planner '{planner}': layers.hybrid.paths lacks {', '.join(map(repr, lacking))} "
+            f"(has: {', '.join(map(repr, gate.paths)) or 'none'})"
         )
         raise PlaybackError(msg)
-    vote = layers["vote"]
-    if vote not in (switching.geometric, switching.learned):
+    if gate.vote not in (switching.geometric, switching.learned):
         msg = (
-            f"planner '{planner}': layers['vote'] is {vote!r}, expected "
+            f"planner '{planner}': layers.hybrid.vote is {gate.vote!r}, expected "
             f"{switching.geometric!r} or {switching.learned!r}"
         )
         raise PlaybackError(msg)
-    p = layers.get("p_compliant")
-    p_compliant = None if p is None else float(p)
-    out = {name: np.asarray(paths[name], dtype=np.float64).reshape(-1, 2) for name in paths}
-    return str(vote), out, p_compliant
+    p = gate.p_compliant
+    out = {
+        name: np.asarray(path, dtype=np.float64).reshape(-1, 2) for name, path in gate.paths.items()
+    }
+    return gate.vote, out, None if p is None else float(p)
 
 
 def _executed_hausdorff(path_robot: np.ndarray, demo_robot: np.ndarray) -> float:
-    # A failed plan (no points) is never compliant, as in batch evaluation.
+    # A failed candidate (no points) scores inf, the rule of server.eval.evaluate.score_plan.
     if path_robot.shape[0] == 0:
         return math.inf
     return hausdorff(path_robot, demo_robot)
@@ -105,9 +100,9 @@ def playback(
         engine: database with the ingested bag.
         home: SIDEWALK_HOME (the bag's arrays live under it).
         bag_id: the bag to play back.
-        planner: a registered planner whose ``plan`` returns ``layers["vote"]`` and
-            ``layers["paths"][name]`` for both ``switching.geometric`` and ``switching.learned``
-            (``layers["p_compliant"]`` is stored when present).
+        planner: a registered planner whose ``plan`` returns ``layers.hybrid`` (a
+            ``HybridVote``) with ``paths`` for both ``switching.geometric`` and
+            ``switching.learned`` (``p_compliant`` is stored when present).
         overrides: planner parameters (dotted keys), as for ``make_planner``.
         switching: n, r, p, t of the deployment switch.
         progress: called as ``progress(done, total)`` after every scenario (and once at 0).
@@ -128,7 +123,7 @@ def playback(
         rows = session.exec(
             select(Scenario.id, Scenario.odom_index, Scenario.goal_index)
             .where(Scenario.bag_id == bag_id)
-            .order_by(Scenario.k)
+            .order_by(col(Scenario.k))
         ).all()
         arrays_dir, history_s, robot = bag.arrays_dir, bag.history_s, bag.robot
     if not rows:
@@ -141,7 +136,7 @@ def playback(
     total = len(rows)
     if progress is not None:
         progress(0, total)
-    steps: list[PlaybackStep] = []
+    steps: list[dict[str, Any]] = []  # PlaybackStep fields but run_id, known once the run is stored
     for done, (sid, odom_index, goal_index) in enumerate(rows, start=1):
         sc = build_scenario(
             arrays, odom_index, goal_index, history_s=history_s, scenario_id=sid, bag_id=bag_id
@@ -150,15 +145,15 @@ def playback(
         distance_m = min_obstacle_distance_m(sc, z_band=Z_BAND_M, footprint_radius_m=radius_m)
         decision = switch.step(sc.t_s, vote, distance_m)
         steps.append(
-            PlaybackStep(
-                scenario_id=sid,
-                t_s=sc.t_s,
-                active=decision.active,
-                p_compliant=p_compliant,
-                vote=vote,
-                override=decision.override,
-                hausdorff=_executed_hausdorff(paths[decision.active], sc.demo_robot),
-            )
+            {
+                "scenario_id": sid,
+                "t_s": sc.t_s,
+                "active": decision.active,
+                "p_compliant": p_compliant,
+                "vote": vote,
+                "override": decision.override,
+                "hausdorff": _executed_hausdorff(paths[decision.active], sc.demo_robot),
+            }
         )
         if progress is not None:
             progress(done, total)
@@ -179,9 +174,7 @@ def playback(
         session.flush()  # the run's id, inside the same transaction as its steps
         assert run.id is not None
         run_id = run.id
-        for step in steps:
-            step.run_id = run_id
-        session.add_all(steps)
+        session.add_all([PlaybackStep(run_id=run_id, **step) for step in steps])
         session.commit()
     return run_id
 
@@ -200,9 +193,9 @@ def playback_summary(engine: Engine, run_id: int) -> dict[str, Any]:
             raise PlaybackError(msg)
         steps = session.exec(
             select(PlaybackStep)
-            .join(Scenario, Scenario.id == PlaybackStep.scenario_id)  # type: ignore[arg-type]
+            .join(Scenario, col(Scenario.id) == PlaybackStep.scenario_id)
             .where(PlaybackStep.run_id == run_id)
-            .order_by(Scenario.k)
+            .order_by(col(Scenario.k))
         ).all()
         bag_id, planner, config = run.bag_id, run.planner, dict(run.config)
     geometric = config.get("switching", {}).get("geometric", SwitchingConfig().geometric)

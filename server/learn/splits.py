@@ -68,7 +68,8 @@ def get_or_create_split(
         ds_id = dataset_id(session, dataset)
         row = _stored(session, ds_id, name)
         if row is None:
-            bag_ids = [int(b) for b in session.exec(select(Bag.id).where(Bag.dataset_id == ds_id))]
+            ids = session.exec(select(Bag.id).where(Bag.dataset_id == ds_id))
+            bag_ids = [b for b in ids if b is not None]  # a stored row's key is never None
             try:
                 parts = partition_bags(bag_ids, seed, fractions)
             except SplitError as exc:

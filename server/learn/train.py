@@ -8,9 +8,15 @@
   training split, bundled with a classifier (the one named, else the dataset's newest, else
   one trained now) into one checkpoint that the ``hybrid`` planner loads.
 
-Runs are deterministic for a given config (seeded init and shuffling, deterministic torch
-algorithms), early-stopped on validation loss, and resumable: the checkpoint file is
-rewritten after every epoch and a rerun with the same name and config continues from it.
+Runs on the CPU are reproducible: the same data, config and seed give bit-identical weights
+whatever the machine's core count or ``OMP_NUM_THREADS``. Init and shuffling are seeded, torch
+runs its deterministic algorithms, and training uses exactly ``num_threads`` torch threads (the
+thread count changes how CPU kernels split their sums, hence the rounding, hence the weights;
+training on the machine's default thread count made two demo runs disagree). On CUDA the
+deterministic algorithms are asked for but not enforced. Runs are early-stopped on
+validation loss and resumable: the checkpoint file is rewritten after every epoch and a rerun
+with the same name and config continues from it. A finished checkpoint is identified by its
+content hash (server.learn.checkpoints.content_hash).
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from server.learn.checkpoints import (
     CHECKPOINT_FORMAT,
     CheckpointError,
     checkpoint_path,
+    content_hash,
     find_checkpoint,
     load_checkpoint,
     net_payload,
@@ -67,7 +74,7 @@ class TrainError(ValueError):
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Training parameters. ``device`` and ``num_threads`` do not enter the config hash."""
+    """Training parameters. ``device`` does not enter the config hash."""
 
     epochs: int = 30  # upper bound; early stopping usually ends sooner
     batch_size: int = 64
@@ -85,11 +92,16 @@ class TrainConfig:
     split_seed: int = 0  # seed of the by-bag split (used when the split is first created)
     bev: BEVConfig = field(default_factory=BEVConfig)
     device: str = ""  # "" : cuda when available, else cpu
-    num_threads: int = 0  # torch CPU threads while training (0 : leave as is)
+    # torch CPU threads while training, fixed (not the machine's count) so that weights do not
+    # depend on the machine; part of the config hash, since another count gives other weights.
+    num_threads: int = 1
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.patience < 1 or self.width < 4:
             raise ValueError("epochs, batch_size, patience must be >= 1 and width >= 4")
+        if self.num_threads < 1:
+            msg = f"num_threads must be >= 1 (got {self.num_threads}); it fixes the weights"
+            raise ValueError(msg)
         if self.loss not in ("l2", "soft_hausdorff"):
             raise ValueError(f"loss must be 'l2' or 'soft_hausdorff', not {self.loss!r}")
 
@@ -104,9 +116,9 @@ class TrainConfig:
 
 
 def config_hash(kind: str, config: TrainConfig) -> str:
-    """Hash of what determines a trained model (kind + config, less device/threads)."""
+    """Hash of what determines a trained model (kind + config, less device)."""
     d = config.to_dict()
-    d.pop("device"), d.pop("num_threads")
+    d.pop("device")
     return hashlib.sha256(json.dumps({"kind": kind, **d}, sort_keys=True).encode()).hexdigest()
 
 
@@ -242,17 +254,22 @@ def _bc_loss(config: TrainConfig) -> Callable[[torch.Tensor, torch.Tensor], torc
 
 
 @contextmanager
-def _deterministic(num_threads: int) -> Iterator[None]:
-    """Deterministic torch algorithms (and a thread count) for the duration of a run."""
-    was = torch.are_deterministic_algorithms_enabled()
+def _deterministic(num_threads: int, device: torch.device) -> Iterator[None]:
+    """For the duration of a run: deterministic torch algorithms (enforced on the CPU; CUDA's
+    cuBLAS would also need CUBLAS_WORKSPACE_CONFIG set before it starts), exactly
+    ``num_threads`` CPU threads, and the caller's random state kept as it was."""
+    was, was_warn = (
+        torch.are_deterministic_algorithms_enabled(),
+        torch.is_deterministic_algorithms_warn_only_enabled(),
+    )
     threads = torch.get_num_threads()
-    torch.use_deterministic_algorithms(True, warn_only=True)
-    if num_threads > 0:
-        torch.set_num_threads(num_threads)
+    torch.use_deterministic_algorithms(True, warn_only=device.type != "cpu")
+    torch.set_num_threads(num_threads)
     try:
-        yield
+        with torch.random.fork_rng(devices=[]):
+            yield
     finally:
-        torch.use_deterministic_algorithms(was)
+        torch.use_deterministic_algorithms(was, warn_only=was_warn)
         torch.set_num_threads(threads)
 
 
@@ -490,7 +507,7 @@ def train_model(
     home: Path,
     dataset: str,
     name: str | None = None,
-    config: TrainConfig = TrainConfig(),  # noqa: B008 - frozen, so a shared default is safe
+    config: TrainConfig = TrainConfig(),  # frozen, so a shared default is safe
     split: str = "default",
     progress: ProgressFn | None = None,
     resume: bool = True,
@@ -545,7 +562,7 @@ def train_model(
         "model_hash": model_source_hash(),
         "cache": cache.folder.name,
     }
-    with _deterministic(config.num_threads):
+    with _deterministic(config.num_threads, _device(config)):
         if kind == "bc":
             job = _Job("bc", "bc", cache, train_rows, val_rows)
             net, history = _fit(
@@ -575,7 +592,7 @@ def train_model(
                 resume_state,
             )
             base_meta.update(extra)
-            nets = {"classifier": trained} if kind == "classifier" else trained
+            nets = {"classifier": trained} if isinstance(trained, nn.Module) else trained
     meta = {
         **base_meta,
         "metrics": metrics,
@@ -598,6 +615,7 @@ def train_model(
     }
     if kind == "hybrid":  # the classifier keeps the BEV config it was trained with
         payload["nets"]["classifier"]["bev"] = base_meta["classifier_bev"]
+    meta["content_hash"] = content_hash(payload)
     save_file(payload, path)
     row = _register_payload(engine, home, name, path, payload)
     if progress is not None:
@@ -629,6 +647,7 @@ def _register_payload(
         config=meta["config"],
         metrics=meta.get("metrics", {}),
         code_version=f"{meta['code_version']}+{meta['model_hash']}",
+        content_hash=meta.get("content_hash") or content_hash(payload),
     )
 
 

@@ -4,7 +4,7 @@ A stand-in for the ROS people pipeline of planners.md §2 (``leg_detector`` ->
 ``people_velocity_tracker`` -> ``/people``), built for 3-D scans instead of one planar laser:
 
 1. Per scan, two horizontal slices: legs (z 0.1-0.6 m) and torso (z 0.9-1.5 m), z from base_link.
-2. Each slice is segmented into connected components (cKDTree pairs + csgraph). The link
+2. Each slice is segmented into connected components (KDTree pairs + csgraph). The link
    distance grows with range, ``connection_threshold_m + connection_beam_steps * r * h_res``,
    because a VLP-16's neighbouring returns are ``r * h_res`` apart (0.17 m at 5 m for 2 deg),
    far more than the leg_detector's 0.06 m for a dense planar laser.
@@ -37,7 +37,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
 from server.data.scenarios import Scenario
 
@@ -189,7 +189,7 @@ def _linked_pairs(xy: np.ndarray, r: np.ndarray, base_m: float, per_m: float) ->
         idx = np.flatnonzero(r >= lo)
         if idx.size < 2:
             continue
-        local = cKDTree(xy[idx]).query_pairs(base_m + per_m * hi, output_type="ndarray")
+        local = KDTree(xy[idx]).query_pairs(base_m + per_m * hi, output_type="ndarray")
         if not local.size:
             continue
         pi, pj = idx[local[:, 0]], idx[local[:, 1]]
@@ -259,7 +259,7 @@ def detect_in_scan(
     out_w: list[np.ndarray] = []
     used = np.zeros(len(leg_idx), dtype=bool)
     if len(torso_idx) and len(leg_idx):
-        leg_tree = cKDTree(legs.centroid_xy[leg_idx])
+        leg_tree = KDTree(legs.centroid_xy[leg_idx])
         support = leg_tree.query_ball_point(
             torsos.centroid_xy[torso_idx], config.leg_torso_offset_m
         )
@@ -284,7 +284,7 @@ def detect_in_scan(
     single = np.flatnonzero(close & is_leg)
     if len(single) >= 2:
         pts = legs.centroid_xy[leg_idx[single]]
-        pairs = cKDTree(pts).query_pairs(config.leg_pair_separation_m, output_type="ndarray")
+        pairs = KDTree(pts).query_pairs(config.leg_pair_separation_m, output_type="ndarray")
         taken = np.zeros(len(single), dtype=bool)
         for a, b in pairs:  # a handful of legs within 2 m: greedy is enough
             if not (taken[a] or taken[b]):
@@ -301,7 +301,7 @@ def detect_in_scan(
     cand = cand + rel_n * (config.centroid_to_centre * width / 2)[:, None]
     high = (z >= config.head_clear_z_m[0]) & (z <= config.head_clear_z_m[1])
     if high.any():
-        hits = cKDTree(xy[high]).query_ball_point(cand, width / 2 + 0.15, return_length=True)
+        hits = KDTree(xy[high]).query_ball_point(cand, width / 2 + 0.15, return_length=True)
         tall = np.asarray(hits) > 0
     else:
         tall = np.zeros(len(cand), dtype=bool)

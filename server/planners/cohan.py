@@ -12,8 +12,8 @@ Pipeline (planners.md §4.1):
    gradient path; §1.7) from the robot to the goal. **The scored path is this global plan.**
 5. Optional (``local_optimisation``, default False because it costs ~10x the global plan and does
    not change the scored path): HATEB (``hateb.py``) on the first 3 m of the plan with elastic
-   bands for the 2 nearest visible moving humans, returned in ``layers["hateb_robot_band"]``
-   (also available on its own through ``CohanPlanner.rollout``).
+   bands for the 2 nearest visible moving humans, returned in ``layers.hateb_robot_band`` and
+   ``layers.hateb_human_bands`` (also available on its own through ``CohanPlanner.rollout``).
 
 Choices where the ROS stack has no offline counterpart (documented deviations):
 - Which humans the layers mark. ROS: twist |vx| + |vy| + |w| < 1e-4 and HATEB state STATIC
@@ -26,8 +26,8 @@ Choices where the ROS stack has no offline counterpart (documented deviations):
 - Human filter: points inside the person's angular wedge and no closer than ``d - r`` are
   dropped (ROS NaNs the whole wedge unless its middle beam is occluded; nearer points here are
   the occluders and are kept).
-- No plan (goal unreachable): the path is the start point alone, ``layers["reached_goal"]``
-  False (move_base would not move).
+- No plan (goal unreachable): ``status="failed"`` with an empty path and the cause in
+  ``reason`` (the robot would not move), scored like any failed plan (Hausdorff = inf).
 """
 
 from __future__ import annotations
@@ -36,13 +36,13 @@ import dataclasses
 import time
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from server.data.scenarios import Scenario
 from server.perception.people import PeopleDetectorConfig, Person, detect_people
-from server.planners.base import PlanResult
+from server.planners.base import PlanLayers, PlanResult
 from server.planners.costmap import (
     Costmap,
     CostmapConfig,
@@ -64,7 +64,7 @@ from server.planners.human_layers import (
     apply_human_layers,
     static_human_mask,
 )
-from server.planners.navfn import global_planner_costs, plan_on_costmap
+from server.planners.navfn import global_planner_costs, no_plan_reason, plan_on_costmap
 
 
 @dataclass(frozen=True)
@@ -153,9 +153,11 @@ class CohanMaps:
 
     costmap: Costmap  # with the human layers
     human_layers: np.ndarray  # (H, W) uint8, both layers max-combined (before the master)
-    people_xyv: np.ndarray  # (n, 4)
+    people: tuple[Person, ...]  # the tracked humans, robot frame at t
+    people_xyv: np.ndarray  # (n, 4) x, y, vx, vy of ``people``, same order
     static: np.ndarray  # (n,) bool: the humans the layers marked
     path_robot: np.ndarray | None  # global plan, None when unreachable
+    no_plan_reason: str = ""  # why path_robot is None
 
 
 class CohanPlanner:
@@ -191,7 +193,12 @@ class CohanPlanner:
             allow_unknown=cfg.allow_unknown,
         )
         path = plan_on_costmap(costmap, scenario.goal_robot, costs_fn=costs_fn)
-        return CohanMaps(costmap, layer, xyv, static, path)
+        reason = ""
+        if path is None:
+            reason = "global_planner: " + no_plan_reason(
+                costmap, scenario.goal_robot, costs_fn=costs_fn
+            )
+        return CohanMaps(costmap, layer, tuple(people), xyv, static, path, reason)
 
     def local_stage(self, scenario: Scenario, maps: CohanMaps) -> HatebBands | None:
         """HATEB bands on the global plan's first metres; None without a plan."""
@@ -218,17 +225,18 @@ class CohanPlanner:
         """The global plan; ``people`` overrides the detector (tests)."""
         t0 = time.perf_counter()
         maps = self.global_stage(scenario, people=people)
-        layers: dict[str, Any] = {
-            "costmap": maps.costmap,
-            "people": maps.people_xyv,
-            "static_people": maps.static,
-            "human_layers": maps.human_layers,
-            "reached_goal": maps.path_robot is not None,
-        }
+        layers = PlanLayers(
+            costmap=maps.costmap,
+            people=maps.people,
+            static_people=maps.static,
+            human_layers=maps.human_layers,
+        )
+        if maps.path_robot is None:
+            return PlanResult.failure(maps.no_plan_reason, time.perf_counter() - t0, layers)
         if self.config.local_optimisation:
             bands = self.local_stage(scenario, maps)
             if bands is not None:
-                layers["hateb_robot_band"] = bands.robot
-                layers["hateb_human_bands"] = bands.humans
-        path = maps.path_robot if maps.path_robot is not None else np.zeros((1, 2))
-        return PlanResult(path_robot=path, duration_s=time.perf_counter() - t0, layers=layers)
+                layers = dataclasses.replace(
+                    layers, hateb_robot_band=bands.robot, hateb_human_bands=bands.humans
+                )
+        return PlanResult(maps.path_robot, time.perf_counter() - t0, layers=layers)

@@ -154,7 +154,7 @@ class Costmap:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.cost.shape  # type: ignore[return-value]
+        return self.cost.shape
 
     def world_to_cell(self, xy_robot: np.ndarray) -> np.ndarray:
         """(N, 2) robot-frame points -> (N, 2) int (col, row), ``worldToMap`` (floor).
@@ -336,6 +336,14 @@ def inflation_cost(
     return np.clip(cost, 0, 254).astype(np.uint8)
 
 
+def distance_to_zero_cells(mask: np.ndarray) -> np.ndarray:
+    """Euclidean distance, in cells, from each nonzero cell of ``mask`` to the nearest zero cell."""
+    dist = ndimage.distance_transform_edt(mask)
+    # scipy is untyped here; the result is an array whenever only distances are asked for.
+    assert isinstance(dist, np.ndarray)
+    return dist
+
+
 def inflate(
     cost_u8: np.ndarray,
     resolution_m: float,
@@ -352,7 +360,7 @@ def inflate(
     lethal = master == LETHAL_OBSTACLE
     if not lethal.any():
         return master.copy()
-    d_cells = ndimage.distance_transform_edt(~lethal)
+    d_cells = distance_to_zero_cells(~lethal)
     reach = d_cells <= math.ceil(inflation_radius_m / resolution_m)  # cellDistance
     c = inflation_cost(d_cells * resolution_m, inscribed_radius_m, cost_scaling_factor)
     c = np.where(reach, c, 0).astype(np.uint8)

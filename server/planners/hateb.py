@@ -32,15 +32,14 @@ Deviations from the C++ (all deliberate, for an offline, deterministic re-implem
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage, sparse
 from scipy.optimize import least_squares
 
-if TYPE_CHECKING:
-    from server.planners.costmap import Costmap
+from server.planners.costmap import Costmap, distance_to_zero_cells
 
 LETHAL = 254
 
@@ -268,7 +267,7 @@ class DistanceField:
             res = 0.05 if costmap is None else costmap.resolution_m
             origin = (0.0, 0.0) if costmap is None else costmap.origin_xy_robot
             return cls(None, res, origin)
-        dist = ndimage.distance_transform_edt(costmap.cost != LETHAL) * costmap.resolution_m
+        dist = distance_to_zero_cells(costmap.cost != LETHAL) * costmap.resolution_m
         return cls(dist, costmap.resolution_m, costmap.origin_xy_robot)
 
     def at(self, xy_robot: np.ndarray) -> np.ndarray:
@@ -513,7 +512,16 @@ class _Problem:
             self._human_robot(add, rp, rk, rb, hp, hk, hb)
         return blocks
 
-    def _human_robot(self, add, rp, rk, rb, hp, hk, hb) -> None:  # noqa: ANN001
+    def _human_robot(
+        self,
+        add: Callable[[float, np.ndarray, np.ndarray], None],
+        rp: np.ndarray,
+        rk: dict[str, np.ndarray],
+        rb: _Band,
+        hp: np.ndarray,
+        hk: dict[str, np.ndarray],
+        hb: _Band,
+    ) -> None:
         cfg, eps = self.cfg, self.cfg.penalty_epsilon
         n, m = rp.shape[0], hp.shape[0]
         i = np.arange(1, min(n, m))

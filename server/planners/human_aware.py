@@ -10,7 +10,13 @@ Deviations from the ROS original, all deliberate:
 
 - The 0.48 s wall-clock ``planning_timeout`` is replaced by a deterministic budget of
   ``max_expansions`` node expansions; when it runs out the result is, as in ROS, the best
-  state in goal tolerance, else the top of the open list (``layers["reached_goal"]`` False).
+  state in goal tolerance, else the top of the open list: ``status="partial"``, scored as
+  planned, with the reason and the remaining distance to the goal.
+- When the static costmap has no route at all from the robot to the goal (the heuristic wave
+  from the goal never reaches the robot's cell, e.g. a goal enclosed by obstacles), no search
+  is run and the plan is ``status="failed"``: with an infinite heuristic everywhere, A* would
+  only spend its budget wandering, and the wandering is no plan. A search that cannot leave
+  the start (every first edge blocked) fails too.
 - Planning starts at the scenario time t from rest (ROS starts ``planning_timeout`` in the
   future and, on first planning, from a zero velocity too); prediction stamps are 0, 0.5, ...
 - Scenarios carry no goal heading, so ``yaw_goal_tolerance`` applies only when a goal yaw is
@@ -30,16 +36,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numba as nb
 import numpy as np
 
 from server.data.scenarios import Scenario
 from server.perception.people import PeopleDetectorConfig, Person, detect_people
-from server.planners.base import PlanResult
+from server.planners.base import PlanLayers, PlanResult
 from server.planners.costmap import CostmapConfig, build_costmap, footprint_for
 from server.planners.lattice import (
+    POT_HIGH,
     LatticeParams,
     densify,
     dijkstra_heuristic,
@@ -147,7 +154,7 @@ def predict_people(people_xyv: np.ndarray, dt_s: float, n: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _mark_person(  # noqa: PLR0913
+def _mark_person(
     layer: np.ndarray,
     cx: float,
     cy: float,
@@ -255,6 +262,7 @@ class TimedPlan:
     expansions: int
     social_layers: np.ndarray  # (K, H, W) uint8
     heuristic: np.ndarray  # (H, W) float64 cost-to-goal
+    no_route: bool = False  # the static heuristic never reaches the start: nothing searched
 
 
 def plan_timed(
@@ -293,6 +301,22 @@ def plan_timed(
     heuristic = dijkstra_heuristic(
         cost, goal_cell, neutral, config.lethal_cost, config.allow_unknown
     )
+    start = np.asarray(start_pose, dtype=np.float64)
+    col, row = ((start[:2] - origin) / resolution_m).astype(np.int64)  # lattice ``_cell``
+    inside = start[0] >= origin[0] and start[1] >= origin[1] and col < shape[1] and row < shape[0]
+    if not inside or heuristic[row, col] >= POT_HIGH:
+        states = np.zeros((0, 6))
+        if inside:  # the start state alone, as an A* that never expands would return
+            states = np.array([[start[0], start[1], start[2], 0.0, 0.0, 0.0]])
+        return TimedPlan(
+            states=states,
+            timed_path=states[:, [0, 1, 5]].copy(),
+            reached_goal=False,
+            expansions=0,
+            social_layers=social,
+            heuristic=heuristic,
+            no_route=True,
+        )
     fparams, iparams = pack_params(params)
     goal_pose = np.array([goal[0], goal[1], np.nan if goal_yaw_rad is None else goal_yaw_rad])
     states, reached, expansions = lattice_astar(
@@ -301,7 +325,7 @@ def plan_timed(
         heuristic,
         origin,
         float(resolution_m),
-        np.asarray(start_pose, dtype=np.float64),
+        start,
         goal_pose,
         fparams,
         iparams,
@@ -348,16 +372,35 @@ class HumanAwarePlanner:
             self.config,
             inscribed_radius_m=footprint.inscribed_radius_m,
         )
-        layers: dict[str, Any] = {
-            "timed_path": result.timed_path,
-            "lattice_states": result.states,
-            "costmap": costmap,
-            "social_layers": result.social_layers,
-            "reached_goal": result.reached_goal,
-            "expansions": result.expansions,
-        }
+        layers = PlanLayers(
+            costmap=costmap,
+            people=tuple(people),
+            social_layers=result.social_layers,
+            timed_path=result.timed_path,
+            lattice_states=result.states,
+            expansions=result.expansions,
+        )
+        path = result.timed_path[:, :2].copy()
+        if result.reached_goal:
+            return PlanResult(path, time.perf_counter() - t0, layers=layers)
+        if result.no_route:
+            reason = (
+                "lattice planner: no route to the goal on the static costmap (the heuristic "
+                "wave from the goal never reaches the robot's cell); nothing was searched"
+            )
+            return PlanResult.failure(reason, time.perf_counter() - t0, layers)
+        if path.shape[0] < 2:
+            reason = "lattice planner: no edge leaves the start (every first move is blocked)"
+            return PlanResult.failure(reason, time.perf_counter() - t0, layers)
+        left_m = float(np.linalg.norm(path[-1] - scenario.goal_robot))
+        if result.expansions >= self.config.max_expansions:
+            why = f"the budget of {self.config.max_expansions} expansions ran out"
+        else:
+            why = "every reachable state was expanded (the goal is blocked within the lookahead)"
+        reason = (
+            f"lattice planner: {why} before the goal tolerance; the path is the best state "
+            f"found, {left_m:.2f} m from the goal"
+        )
         return PlanResult(
-            path_robot=result.timed_path[:, :2].copy(),
-            duration_s=time.perf_counter() - t0,
-            layers=layers,
+            path, time.perf_counter() - t0, status="partial", reason=reason, layers=layers
         )

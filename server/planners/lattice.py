@@ -67,7 +67,7 @@ def heuristic_neutral_cost(params: LatticeParams, resolution_m: float) -> float:
 
 
 @nb.njit(cache=True)
-def _heap_push(hf, hid, size, f, sid):  # noqa: ANN001, ANN202
+def _heap_push(hf, hid, size, f, sid):
     i = size
     hf[i] = f
     hid[i] = sid
@@ -82,7 +82,7 @@ def _heap_push(hf, hid, size, f, sid):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def _heap_pop(hf, hid, size):  # noqa: ANN001, ANN202
+def _heap_pop(hf, hid, size):
     top = hid[0]
     size -= 1
     hf[0] = hf[size]
@@ -153,7 +153,7 @@ def dijkstra_heuristic(
 
 
 @nb.njit(cache=True)
-def _next_pose(x, y, th, v, w, dt):  # noqa: ANN001, ANN202
+def _next_pose(x, y, th, v, w, dt):
     """``TrajectoryRollout::getNextPose``: exact arc (or line) at constant (v, ω)."""
     if w != 0.0:
         rad = v / w
@@ -166,13 +166,13 @@ def _next_pose(x, y, th, v, w, dt):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def _wrap_2pi(a):  # noqa: ANN001, ANN202
+def _wrap_2pi(a):
     a = a % (2.0 * np.pi)
     return a + 2.0 * np.pi if a < 0.0 else a
 
 
 @nb.njit(cache=True)
-def _angle_dist(a, b):  # noqa: ANN001, ANN202
+def _angle_dist(a, b):
     d = (a - b) % (2.0 * np.pi)
     if d > np.pi:
         d -= 2.0 * np.pi
@@ -180,7 +180,7 @@ def _angle_dist(a, b):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def _cell(x, y, ox, oy, res, w, h):  # noqa: ANN001, ANN202
+def _cell(x, y, ox, oy, res, w, h):
     """costmap_2d ``worldToMap``: -1 outside the grid."""
     if x < ox or y < oy:
         return -1
@@ -192,7 +192,7 @@ def _cell(x, y, ox, oy, res, w, h):  # noqa: ANN001, ANN202
 
 
 @nb.njit(cache=True)
-def _cell_cost(static_u8, social_u8, layer, cell, w):  # noqa: ANN001, ANN202
+def _cell_cost(static_u8, social_u8, layer, cell, w):
     """``DynamicCostmap::getCost``: max of the static cost and the time layer's social cost."""
     r, c = cell // w, cell % w
     return max(np.int64(static_u8[r, c]), np.int64(social_u8[layer, r, c]))
@@ -245,7 +245,7 @@ def lattice_astar(
     n_bits = n_t * h * w * per_cell
     visited = np.zeros(n_bits // 64 + 1, dtype=np.uint64)
 
-    def key(t_i, cell, th, v, om):  # noqa: ANN001, ANN202
+    def key(t_i, cell, th, v, om):
         a_i = int(_wrap_2pi(th) / ang_bin + 0.5)
         if a_i >= n_ang - 1:
             a_i = 0

@@ -3,8 +3,8 @@
 ``MoveBasePlanner.plan`` returns navfn's **global plan** from (0, 0) to the goal in the robot
 frame at t, as the paper and the public SCAND pipeline use it (the pipeline reads
 ``/move_base/TrajectoryPlannerROS/global_plan``; scand.md §4.1). When navfn fails (goal cell
-lethal or inscribed, or no route; tolerance 0) the result is a failure marker: a (0, 2) path
-with ``layers["failed"] = True``; the evaluator decides how to score it.
+lethal or inscribed, or no route; tolerance 0) the result is ``status="failed"`` with a (0, 2)
+path and the cause in ``reason``; ``server.eval.evaluate.score_plan`` scores it.
 
 ``rollout_local`` simulates the local planner along that plan for closed-loop playback:
 ``TrajectoryPlannerROS`` (move_base's default, trajectory rollout, planners.md §1.9) or DWA
@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from server.data.scenarios import Scenario
-from server.planners.base import PlanResult
+from server.planners.base import PlanLayers, PlanResult
 from server.planners.costmap import (
     Costmap,
     CostmapConfig,
@@ -40,7 +40,7 @@ from server.planners.costmap import (
     build_costmap,
     footprint_for,
 )
-from server.planners.navfn import navfn_costs, plan_with_potential
+from server.planners.navfn import navfn_costs, no_plan_reason, plan_with_potential
 
 
 @dataclass(frozen=True)
@@ -116,11 +116,11 @@ class MoveBasePlanner:
 
         out = plan_with_potential(costmap, scenario.goal_robot, costs_fn=costs_fn)
         if out is None:
-            layers = {"costmap": costmap, "potential": None, "failed": True}
-            return PlanResult(np.zeros((0, 2)), time.perf_counter() - t0, layers)
+            reason = "navfn: " + no_plan_reason(costmap, scenario.goal_robot, costs_fn=costs_fn)
+            return PlanResult.failure(reason, time.perf_counter() - t0, PlanLayers(costmap=costmap))
         path, pot = out
-        layers = {"costmap": costmap, "potential": pot, "failed": False}
-        return PlanResult(path, time.perf_counter() - t0, layers)
+        layers = PlanLayers(costmap=costmap, potential=pot)
+        return PlanResult(path, time.perf_counter() - t0, layers=layers)
 
 
 @njit(cache=True)

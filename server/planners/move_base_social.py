@@ -5,11 +5,12 @@ The ROS stack this mirrors (planners.md §2): ``leg_detector`` -> ``people_veloc
 in for the first two and the layer is max-combined into the master grid after inflation
 (``build_costmap(..., extra_layers=[proxemic])``), so people's soft costs are never inflated;
 navfn then plans exactly as in ``move_base``. The result is navfn's global plan; a navfn
-failure gives a (0, 2) path with ``layers["failed"] = True``, as ``MoveBasePlanner`` does.
+failure gives ``status="failed"`` (a (0, 2) path and the cause), as ``MoveBasePlanner`` does.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -18,10 +19,10 @@ import numpy as np
 
 from server.data.scenarios import Scenario
 from server.perception.people import PeopleDetectorConfig, detect_people
-from server.planners.base import PlanResult
+from server.planners.base import PlanLayers, PlanResult
 from server.planners.costmap import build_costmap, costmap_window
 from server.planners.move_base import MoveBaseConfig
-from server.planners.navfn import navfn_costs, plan_with_potential
+from server.planners.navfn import navfn_costs, no_plan_reason, plan_with_potential
 from server.planners.social_layers import ProxemicConfig, proxemic_layer
 
 
@@ -74,10 +75,10 @@ class MoveBaseSocialPlanner:
             )
 
         out = plan_with_potential(costmap, scenario.goal_robot, costs_fn=costs_fn)
-        layers: dict[str, object] = {"costmap": costmap, "people": people, "proxemic": proxemic}
+        layers = PlanLayers(costmap=costmap, people=tuple(people), proxemic=proxemic)
         if out is None:
-            layers |= {"potential": None, "failed": True}
-            return PlanResult(np.zeros((0, 2)), time.perf_counter() - t0, layers)
+            reason = "navfn: " + no_plan_reason(costmap, scenario.goal_robot, costs_fn=costs_fn)
+            return PlanResult.failure(reason, time.perf_counter() - t0, layers)
         path, pot = out
-        layers |= {"potential": pot, "failed": False}
-        return PlanResult(path, time.perf_counter() - t0, layers)
+        layers = dataclasses.replace(layers, potential=pot)
+        return PlanResult(path, time.perf_counter() - t0, layers=layers)

@@ -364,3 +364,33 @@ def plan_with_potential(
         return None
     xy = np.asarray(costmap.origin_xy_robot) + path_cells * costmap.resolution_m
     return np.vstack([xy, goal[None, :]]), pot
+
+
+def no_plan_reason(
+    costmap: Costmap,
+    goal_robot: np.ndarray,
+    *,
+    costs_fn: Callable[[np.ndarray], np.ndarray] = navfn_costs,
+    start_robot: np.ndarray | None = None,
+) -> str:
+    """Why ``plan_with_potential`` returned None, in words (a failed ``PlanResult.reason``)."""
+    start = np.zeros(2) if start_robot is None else np.asarray(start_robot, dtype=np.float64)
+    goal = np.asarray(goal_robot, dtype=np.float64)
+    h, w = costmap.cost.shape
+    for what, xy in (("start", start), ("goal", goal)):
+        cell = costmap.world_to_cell(xy)
+        if not costmap.contains(cell).all():
+            return f"the {what} ({xy[0]:.2f}, {xy[1]:.2f}) m lies outside the costmap window"
+    col, row = costmap.world_to_cell(goal)[0]
+    raw = int(costmap.cost[row, col])
+    if costs_fn(costmap.cost[row : row + 1, col : col + 1])[0, 0] >= COST_OBS:
+        return (
+            f"the goal cell is an obstacle to the planner (costmap cost {raw}: at or above its "
+            "lethal threshold, or unknown)"
+        )
+    if row in (0, h - 1) or col in (0, w - 1):
+        return "the goal cell lies on the costmap border, which navfn never expands"
+    return (
+        "no route from the robot to the goal: every way crosses lethal or inscribed cells "
+        "(or navfn's cycle limit ran out first)"
+    )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
 
@@ -19,21 +19,47 @@ class PlannerError(ValueError):
     """Unknown planner or bad parameters (the message says which and why)."""
 
 
+def _entry_points() -> dict[str, EntryPoint]:
+    """Planner name -> its (unloaded) entry point, from every installed package."""
+    return {ep.name: ep for ep in sorted(entry_points(group=GROUP), key=lambda ep: ep.name)}
+
+
+def _load(ep: EntryPoint) -> type:
+    try:
+        cls = ep.load()
+    except Exception as exc:  # a plugin's own error, whatever it is, reported as the plugin's
+        msg = f"planner entry point '{ep.name}' ({ep.value}) failed to load: {exc}"
+        raise PlannerError(msg) from exc
+    if not isinstance(cls, type):
+        msg = f"planner entry point '{ep.name}' ({ep.value}) is not a class"
+        raise PlannerError(msg)
+    return cls
+
+
+def planner_names() -> list[str]:
+    """The names of the installed planners, sorted, without importing any of them."""
+    return list(_entry_points())
+
+
+def planner_class(name: str) -> type:
+    """The class of planner ``name``; only its own module is imported (building the
+    straight-line baseline must not import torch for the learned planners)."""
+    found = _entry_points()
+    if name not in found:
+        msg = f"unknown planner '{name}' (available: {', '.join(found) or 'none'})"
+        raise PlannerError(msg)
+    return _load(found[name])
+
+
 def available_planners() -> dict[str, type]:
-    """Planner name -> class, from every installed package's entry points."""
-    found: dict[str, type] = {}
-    for ep in entry_points(group=GROUP):
-        try:
-            found[ep.name] = ep.load()
-        except Exception as exc:  # a broken plugin must not hide the others
-            msg = f"planner entry point '{ep.name}' ({ep.value}) failed to load: {exc}"
-            raise PlannerError(msg) from exc
-    return dict(sorted(found.items()))
+    """Planner name -> class for every installed planner: imports them all (torch included),
+    so for listings; to build or check one planner, use ``planner_class``."""
+    return {name: _load(ep) for name, ep in _entry_points().items()}
 
 
 def parameter_table(cls: type) -> list[dict[str, Any]]:
     """Every parameter of a planner (nested configs flattened as ``group.name``)."""
-    return _flatten(cls.Config())  # type: ignore[attr-defined]
+    return _flatten(cls.Config())
 
 
 def _flatten(config: Any, prefix: str = "") -> list[dict[str, Any]]:
@@ -128,11 +154,7 @@ def make_planner(
     optionally under a key named after the planner. Override keys are dotted for groups,
     e.g. ``costmap.resolution_m``.
     """
-    planners = available_planners()
-    if name not in planners:
-        msg = f"unknown planner '{name}' (available: {', '.join(planners) or 'none'})"
-        raise PlannerError(msg)
-    cls = planners[name]
+    cls = planner_class(name)
     params: dict[str, Any] = {}
     if config_file is not None:
         try:

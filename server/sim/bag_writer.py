@@ -12,8 +12,10 @@ point-cloud-heavy bags small while staying fast and byte-deterministic.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -68,12 +70,12 @@ class SimBagWriter:
     def __init__(self, path: Path, robot: RobotSpec, camera: bool) -> None:
         self.path, self.robot, self.camera = path, robot, camera
         self.ts = make_typestore()
-        t = self.ts.types
-        self.T = t  # message classes by type name
+        # Message classes by type name; generated at run time, so typed loosely.
+        self.T: dict[str, Any] = dict(self.ts.types)
         self.writer = Writer(path)
         self.writer.set_compression(Writer.CompressionFormat.LZ4)
         self.seq: dict[str, int] = {}
-        self.conns: dict[str, object] = {}
+        self.conns: dict[str, Connection] = {}
 
     def __enter__(self) -> SimBagWriter:
         self.writer.open()

@@ -90,7 +90,7 @@ class Demonstrator:
     ) -> None:
         self.route, self.lane, self.robot, self.p = route, route.lane, robot, params
         self.v_cruise = v_cruise_mps
-        self.l_cmd = 0.0
+        self.l_cmd: float = 0.0
         self.t_blocked_s = 0.0
         self.t_stopped_s = 0.0
         self.gates_s = np.array([f.s_m for f in route.features if f.kind == "gate"])
@@ -157,6 +157,7 @@ class Demonstrator:
         # --- lateral choice -------------------------------------------------------------
         l_pref = 0.0
         door_wait = False
+        door_stop = 0.0
         if len(self.gates_s):
             dsd = self.gates_s - s_r
             for sd, dd in zip(self.gates_s, dsd, strict=True):
@@ -268,7 +269,7 @@ class Demonstrator:
             v_des = 0.0
         v_des = max(v_des, 0.0)
         decel = 3.0 if v_des == 0.0 else robot.d_max_mps2
-        v = _clip(v_des, st.v_mps - decel * dt_s, st.v_mps + robot.a_max_mps2 * dt_s)
+        v = _clip(float(v_des), st.v_mps - decel * dt_s, st.v_mps + robot.a_max_mps2 * dt_s)
         w = _clip(v * kappa, -robot.w_max_radps, robot.w_max_radps)
         w = _clip(w, st.w_radps - 4.0 * dt_s, st.w_radps + 4.0 * dt_s)
         vy = 0.0

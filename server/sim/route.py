@@ -233,7 +233,7 @@ def _features(scene, nodes, lane: Lane, pending, s_v, s_scale) -> tuple[RouteFea
             centre = np.asarray(gate.centre_xy)
             s_arr, _ = lane.project(centre[None], s_feat, 8.0, 8.0)
             k = int(lane.index(s_arr[0]))
-            t = tuple(float(x) for x in lane.tangent[k])
+            t = (float(lane.tangent[k][0]), float(lane.tangent[k][1]))
             feats.append(
                 RouteFeature(
                     "gate", float(s_arr[0]), None, 0, False, t, t, tuple(gate.centre_xy), gate

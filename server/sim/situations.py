@@ -269,6 +269,7 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
             trigger = s_a - 4.0 - st.v_exp * (9.0 / v)
             st.add(sit, st.xy(s_a + d0, float(rng.uniform(-0.3, 0.3))), wps, v, trigger)
     elif plan.name == "intersection":
+        assert f.node is not None, "an intersection feature sits on a graph node"
         node = np.asarray(f.centre_xy)
         d_in = np.asarray(f.dir_in, dtype=float)
         perp = np.array([-d_in[1], d_in[0]]) * (1 if rng.random() < 0.5 else -1)
@@ -301,6 +302,7 @@ def _stage_feature(st: _Stager, sit: int, plan: SituationPlan, f: RouteFeature, 
                 trigger,
             )
     elif plan.name == "blind_corner":
+        assert f.node is not None, "a blind corner sits on a graph node"
         node = np.asarray(f.centre_xy)
         d_in = np.asarray(f.dir_in, dtype=float)
         d_out = np.asarray(f.dir_out, dtype=float)

@@ -53,13 +53,18 @@ def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Env]:
     _reset_caches()
 
 
+API_BASE = "http://testserver/api/v1"
+HEALTHZ = "http://testserver/healthz"
+
+
 def make_client(**settings: object) -> TestClient:
     from server.api.config import ApiSettings
     from server.api.main import create_app
 
     # The job runner only where a test asks for it: a queued job then stays queued.
     settings.setdefault("run_jobs", False)
-    return TestClient(create_app(ApiSettings(**settings)))
+    # Relative paths are API paths (/api/v1/...); /healthz is requested by its absolute URL.
+    return TestClient(create_app(ApiSettings(**settings)), base_url=API_BASE)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +78,7 @@ def tokens(env: Env) -> dict[str, str]:
     """One live token per role, plus a revoked one."""
     from sqlmodel import Session
 
-    from server.api.security import create_token, revoke_token
+    from server.usecases.tokens import create_token, revoke_token
 
     out = {}
     with Session(env.engine) as session:

@@ -212,7 +212,7 @@ def test_deleting_a_bag_cascades(env, client, tokens) -> None:
 
 
 def test_only_the_author_or_an_admin_may_edit_or_delete(env, client, tokens) -> None:
-    from server.api.security import create_token
+    from server.usecases.tokens import create_token
 
     with Session(env.engine) as s:
         other = create_token(s, name=f"other-experimenter-{id(env)}", role="experimenter")[1]

@@ -18,7 +18,8 @@ def test_a_burst_of_120_concurrent_requests_all_succeed(env: Env, tokens) -> Non
 
     async def burst() -> list[int]:
         transport = httpx.ASGITransport(app=app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://t", timeout=120) as c:
+        base = "http://t/api/v1"
+        async with httpx.AsyncClient(transport=transport, base_url=base, timeout=120) as c:
 
             async def one(i: int) -> int:
                 if i % 3:

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from tests.api.conftest import assert_error, auth, make_client
+from tests.api.conftest import HEALTHZ, assert_error, auth, make_client
+from tests.db.test_migrate import head_revision
 
 
 def test_healthz(client) -> None:
-    r = client.get("/healthz")
+    r = client.get(HEALTHZ)
     assert r.status_code == 200
-    assert r.json() == {"status": "ok", "database": "ok", "revision": "0005"}
+    assert r.json() == {"status": "ok", "database": "ok", "revision": head_revision()}
 
 
 def test_unknown_route_is_404_in_error_format(client) -> None:
@@ -16,7 +17,7 @@ def test_unknown_route_is_404_in_error_format(client) -> None:
 
 
 def test_method_not_allowed_in_error_format(client) -> None:
-    assert_error(client.delete("/healthz"), 405, "method_not_allowed")
+    assert_error(client.delete(HEALTHZ), 405, "method_not_allowed")
 
 
 def test_oversized_body_is_413(env, tokens) -> None:
@@ -24,6 +25,16 @@ def test_oversized_body_is_413(env, tokens) -> None:
         body = {"scenario_id": 1, "parameters": {"x": "y" * 200}}
         r = c.post("/planners/straight_line/plan", json=body, headers=auth(tokens["experimenter"]))
         assert_error(r, 413, "payload_too_large")
+
+
+def test_the_api_lives_under_api_v1_and_healthz_at_the_root(client) -> None:
+    assert client.get("http://testserver/api/v1/docs").status_code == 200
+    assert client.get("http://testserver/api/v1/openapi.json").status_code == 200
+    assert_error(client.get("http://testserver/api/v1/healthz"), 404, "not_found")
+    assert_error(client.get("/datasets/abc/nope"), 404, "not_found")
+    paths = client.get("/openapi.json").json()["paths"]
+    assert "/healthz" in paths
+    assert all(p.startswith("/api/v1/") for p in paths if p != "/healthz"), sorted(paths)
 
 
 def test_openapi_operation_ids(client) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from server.api.security import ROLES
+from server.usecases.tokens import ROLES
 from tests.api.conftest import assert_error, auth
 
 JOB = {"dataset": "sim", "planners": [{"name": "straight_line", "params": {"spacing_m": 0.5}}]}

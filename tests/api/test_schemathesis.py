@@ -60,6 +60,10 @@ _PER_OPERATION = [
             "planners-create_plan",  # `parameters` keys are those of the planner in the path
             "jobs-create_job",  # dataset and planner names must exist; params fit that planner
             "datasets-import_bags",  # the path must be a .bag or a folder of them in a data root
+            # score filters need planner=, vs_hausdorff_* need vs_planner=, min <= max
+            "review-read_queue",
+            "review-read_sample",
+            "review-read_sample_tally_csv",
         ],
         "checks": {"positive_data_acceptance": {"enabled": False}},
     },
@@ -90,8 +94,8 @@ schema.app = APP
 def admin_token(env) -> str:
     from sqlmodel import Session
 
-    from server.api.security import hash_token
     from server.db.models import ApiToken
+    from server.usecases.tokens import hash_token
 
     with Session(env.engine) as session:
         session.add(ApiToken(name="schemathesis", role="admin", token_hash=hash_token(TOKEN)))
@@ -161,7 +165,7 @@ def test_405_allows_every_method_of_the_path(client, admin_token) -> None:
         ("/annotations", {"GET", "POST"}),
         ("/annotations/1", {"GET", "PATCH", "DELETE"}),
         ("/annotations/tags", {"GET"}),
-        ("/healthz", {"GET"}),
+        ("http://testserver/healthz", {"GET"}),
     ]:
         r = client.put(url, headers=_admin())
         assert r.status_code == 405, (url, r.text)
@@ -175,7 +179,7 @@ def test_an_unreadable_body_is_a_documented_400(client, admin_token) -> None:
         headers={**_admin(), "Content-Type": "application/json"},
     )
     assert r.status_code == 400 and r.json()["error"]["code"] == "bad_request", r.text
-    assert "400" in SPEC["paths"]["/annotations"]["post"]["responses"]
+    assert "400" in SPEC["paths"]["/api/v1/annotations"]["post"]["responses"]
 
 
 def test_bev_layers_outside_the_pattern_are_422(client, admin_token) -> None:

@@ -43,7 +43,7 @@ def test_non_loopback_reads_need_a_token(env, tokens) -> None:
     with make_client(host="0.0.0.0") as c:
         assert_error(c.get("/datasets"), 401, "unauthorized")
         assert c.get("/datasets", headers=auth(tokens["viewer"])).status_code == 200
-        assert c.get("/healthz").status_code == 200  # liveness stays open
+        assert c.get("http://testserver/healthz").status_code == 200  # liveness stays open
     with make_client(host="::1") as c:
         assert c.get("/datasets").status_code == 200
 

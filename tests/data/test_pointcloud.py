@@ -160,3 +160,37 @@ def test_compiled_and_numpy_paths_agree(layout: str) -> None:
     keep = np.isfinite(pts["x"]) & (np.abs(pts["y"]) < 300)
     xyz = np.column_stack([pts[a][keep] for a in ("x", "y", "z")]).astype(np.float64)
     np.testing.assert_allclose(got[:, :3] * 0.01, xyz @ T[:3, :3].T + T[:3, 3], atol=0.0051 + 1e-4)
+
+
+def test_compiled_path_drops_every_non_finite_and_overflowing_point() -> None:
+    """The compiled pass has no finiteness test of its own (NaN or infinite inputs fail its
+    range test): it must still agree with the numpy path, which has one, point for point."""
+    from server.data.pointcloud import _to_base_cm_numpy, cloud_points, decode_to_base_cm
+
+    rng = np.random.default_rng(11)
+    pts = np.zeros(4000, dtype=XYZIRT)
+    for a in ("x", "y", "z"):
+        pts[a] = rng.normal(scale=60, size=pts.shape[0])
+    pts["intensity"] = rng.normal(scale=2e4, size=pts.shape[0])  # clipped both ways
+    pts["intensity"][:4] = [np.inf, -np.inf, 32767.9, -0.9]
+    pts["x"][:600:3] = 0.005 * np.arange(200)  # half-centimetre ties for rint
+    for k, axis in enumerate(("x", "y", "z")):
+        pts[axis][1000 + k :: 97] = np.nan
+        pts[axis][1030 + k :: 89] = np.inf
+        pts[axis][1060 + k :: 83] = -np.inf
+        pts[axis][1090 + k :: 79] = np.float32(3e38)  # finite, but overflows once rotated
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # zeros meet inf: NaN
+    T[:3, 3] = [0.21, -0.03, 0.38]
+    msg = roundtrip(pointcloud(0, pts))
+    got = decode_to_base_cm(msg, T, 0.01, 327.0)
+    R = (T[:3, :3] / 0.01).astype(np.float32)
+    t = (T[:3, 3] / 0.01).astype(np.float32)
+    cp = cloud_points(msg)
+    with np.errstate(all="ignore"):
+        ref = _to_base_cm_numpy(cp, cp.dtype.names, R, t, np.float32(32700.0))
+    np.testing.assert_array_equal(got, ref)
+    finite = np.isfinite(pts["x"]) & np.isfinite(pts["y"]) & np.isfinite(pts["z"])
+    small = finite & (np.abs(pts["x"]) < 1e30) & (np.abs(pts["y"]) < 1e30)
+    assert 0 < got.shape[0] <= int(small.sum()) < pts.shape[0]
+    assert got[:, 3].min() >= 0 and got[:, 3].max() <= 32767

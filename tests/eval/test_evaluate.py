@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.data.ingest import ingest_paths
 from server.db.models import PlannerConfig, Score
-from server.eval.evaluate import EvaluateError, PlannerSpec, evaluate, store_scores
+from server.eval.evaluate import (
+    EvaluateError,
+    PlannerSpec,
+    evaluate,
+    score_path,
+    score_plan,
+    store_scores,
+)
 from server.eval.results import load_scores, summary_table
+from server.planners.base import PlanResult
 from tests.data.test_ingest import lidar_bag
 
 
@@ -89,3 +99,48 @@ def test_store_scores_counts_only_the_new_rows(engine, home: Path, dataset: str)
         r["scenario_id"] % 2 == 0 for r in rows
     )
     assert store_scores(engine, o.planner_config_id, rows) == 0
+
+
+DEMO = np.column_stack([np.linspace(0.0, 10.0, 101), np.zeros(101)])
+
+
+def test_score_plan_fails_to_inf_and_scores_the_rest_as_planned() -> None:
+    failed = score_plan(PlanResult.failure("navfn: no route", 0.1), DEMO)
+    assert failed == {
+        "hausdorff": math.inf,
+        "frechet": None,
+        "ade": None,
+        "fde": None,
+        "status": "failed",
+        "reason": "navfn: no route",
+    }
+    half = np.column_stack([np.linspace(0.0, 5.0, 51), np.full(51, 0.5)])
+    partial = score_plan(PlanResult(half, 0.1, status="partial", reason="budget"), DEMO)
+    assert partial == {**score_path(half, DEMO), "status": "partial", "reason": "budget"}
+    assert partial["hausdorff"] == pytest.approx(math.hypot(5.0, 0.5))  # as planned: short
+    ok = score_plan(PlanResult(DEMO, 0.1), DEMO)
+    assert ok["hausdorff"] == 0.0 and ok["status"] == "ok" and ok["reason"] == ""
+
+
+def test_batch_evaluation_stores_status_and_reason(engine, home: Path, dataset: str) -> None:
+    # A global_planner whose lethal threshold is 1 finds every cell an obstacle: all fail.
+    never = PlannerSpec("cohan", (("lethal_cost", "1"), ("allow_unknown", "false")))
+    # Five A* expansions never reach a goal 10 m away: every plan is partial.
+    short = PlannerSpec("human_aware", (("max_expansions", "5"),))
+    failed, partial = evaluate(dataset, [never, short], engine=engine, home=home)
+    with Session(engine) as s:
+        rows = s.exec(select(Score).order_by(col(Score.scenario_id))).all()
+    by_config: dict[int, list[Score]] = {}
+    for r in rows:
+        by_config.setdefault(r.planner_config_id, []).append(r)
+    fails, partials = by_config[failed.planner_config_id], by_config[partial.planner_config_id]
+    assert len(fails) == failed.n_scored > 0 and len(partials) == partial.n_scored > 0
+    for r in fails:
+        assert r.status == "failed" and "goal cell is an obstacle to the planner" in r.reason
+        assert r.hausdorff == math.inf and r.frechet is None and r.n_path == 0
+    for r in partials:
+        assert r.status == "partial" and "budget of 5 expansions ran out" in r.reason
+        assert math.isfinite(r.hausdorff) and r.hausdorff > 1.0 and r.n_path >= 2
+    # Existing readers see the failed plans as never compliant.
+    summary = summary_table(load_scores(engine, dataset), failed.planner_config_id).total
+    assert summary.pct_compliant == 0.0

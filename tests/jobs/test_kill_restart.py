@@ -62,7 +62,7 @@ def stored(engine, pc_id: int) -> dict[int, tuple[int, float]]:
 
 @pytest.mark.skipif(not SIDEWALK.exists(), reason=f"console script {SIDEWALK} not installed")
 def test_kill_and_restart_resumes_the_job(engine, home, dataset) -> None:
-    from server.api.security import create_token
+    from server.usecases.tokens import create_token
 
     with Session(engine) as s:
         token = create_token(s, name="killer", role="admin")[1]
@@ -72,12 +72,12 @@ def test_kill_and_restart_resumes_the_job(engine, home, dataset) -> None:
     proc = start_server(home, port)
     try:
         body = {"dataset": dataset, "planners": [{"name": "human_aware", "params": {}}]}
-        r = httpx.post(f"{base}/jobs", json=body, headers=headers, timeout=30)
+        r = httpx.post(f"{base}/api/v1/jobs", json=body, headers=headers, timeout=30)
         assert r.status_code == 202, r.text
         job_id = r.json()["id"]
         deadline = time.monotonic() + 120
         while True:
-            job = httpx.get(f"{base}/jobs/{job_id}", timeout=10).json()
+            job = httpx.get(f"{base}/api/v1/jobs/{job_id}", timeout=10).json()
             if job["n_done"] >= 4:
                 break
             assert job["status"] in ("queued", "running"), job
@@ -100,7 +100,7 @@ def test_kill_and_restart_resumes_the_job(engine, home, dataset) -> None:
     try:
         deadline = time.monotonic() + 300
         while True:
-            job = httpx.get(f"{base}/jobs/{job_id}", timeout=10).json()
+            job = httpx.get(f"{base}/api/v1/jobs/{job_id}", timeout=10).json()
             if job["status"] in ("done", "failed", "cancelled"):
                 break
             assert time.monotonic() < deadline, job

@@ -14,20 +14,17 @@ import psutil
 from sqlmodel import Session, col, func, select
 
 from server.db.models import Job, Score
+from server.eval.evaluate import PlannerSpec
 from server.jobs import store
 from server.jobs.runner import JobRunner, RunnerConfig
 
 
 def make_job(engine, dataset: str, planner: str = "human_aware", params: dict | None = None) -> int:
-    from server.planners.registry import make_planner
-
     with Session(engine) as s:
-        cfg = make_planner(planner, params or {}).config
         job = store.create_evaluate_job(
             s,
             dataset,
-            [store.PlannerRequest(planner, params or {})],
-            [cfg],
+            [PlannerSpec(planner, tuple(sorted((params or {}).items())))],
             created_by="t",
             max_queued=10,
         )

@@ -21,12 +21,18 @@ from server.db.models import Bag, PlaybackRun, PlaybackStep
 from server.db.models import Scenario as ScenarioRow
 from server.eval.hausdorff import hausdorff
 from server.learn.bev import BEVConfig
-from server.learn.checkpoints import CHECKPOINT_FORMAT, net_payload, register, save_file
+from server.learn.checkpoints import (
+    CHECKPOINT_FORMAT,
+    content_hash,
+    net_payload,
+    register,
+    save_file,
+)
+from server.learn.hybrid_planner import HybridPlanner
 from server.learn.models import ModelSpec, make_net
 from server.learn.playback import PlaybackError, playback, playback_summary
 from server.learn.switching import SwitchingConfig
-from server.planners.base import PlanResult
-from server.planners.hybrid import HybridPlanner
+from server.planners.base import HybridVote, PlanLayers, PlanResult
 from tests.data.test_ingest import lidar_bag
 
 # Raw votes per scenario (then "m" to the end) and what n=5, r=0.6 makes of them: bc from
@@ -62,8 +68,10 @@ class ScriptedPlanner:
         demo = scenario.demo_robot
         bc = np.zeros((0, 2)) if self.config.empty_bc else demo + [0.0, self.config.offset_m]
         paths = {"move_base": demo.copy(), "bc": bc}
-        layers = {"vote": vote, "p_compliant": 0.1 if vote == "bc" else 0.9, "paths": paths}
-        return PlanResult(paths[vote], 0.0, layers)
+        gate = HybridVote(vote=vote, paths=paths, p_compliant=0.1 if vote == "bc" else 0.9)
+        if paths[vote].shape[0] == 0:
+            return PlanResult.failure("scripted: no BC path", 0.0, PlanLayers(hybrid=gate))
+        return PlanResult(paths[vote], 0.0, layers=PlanLayers(hybrid=gate))
 
 
 class NoVotePlanner:
@@ -80,19 +88,20 @@ class NoVotePlanner:
         self.config = config or self.Config()
 
     def plan(self, scenario: Scenario) -> PlanResult:
-        layers = {}
+        layers = PlanLayers()
         if self.config.only_move_base:
-            layers = {"vote": "move_base", "paths": {"move_base": scenario.demo_robot}}
+            gate = HybridVote(vote="move_base", paths={"move_base": scenario.demo_robot})
+            layers = PlanLayers(hybrid=gate)
         if self.config.vote:
             paths = {"move_base": scenario.demo_robot, "bc": scenario.demo_robot}
-            layers = {"vote": self.config.vote, "paths": paths}
-        return PlanResult(scenario.demo_robot, 0.0, layers)
+            layers = PlanLayers(hybrid=HybridVote(vote=self.config.vote, paths=paths))
+        return PlanResult(scenario.demo_robot, 0.0, layers=layers)
 
 
 @pytest.fixture
 def planners(monkeypatch: pytest.MonkeyPatch) -> None:
     found = {"scripted": ScriptedPlanner, "no_vote": NoVotePlanner}
-    monkeypatch.setattr(registry, "available_planners", lambda: found)
+    monkeypatch.setattr(registry, "planner_class", found.__getitem__)
 
 
 @pytest.fixture
@@ -195,11 +204,11 @@ def test_failure_mid_run_writes_nothing(engine, home: Path, bag_id: int, planner
 
 
 def test_planner_without_votes_is_refused(engine, home: Path, bag_id: int, planners: None) -> None:
-    with pytest.raises(PlaybackError, match="layers lack 'vote' and 'paths'"):
+    with pytest.raises(PlaybackError, match="its plan has no 'hybrid' layer \\(has: none\\)"):
         playback(engine, home, bag_id, planner="no_vote")
-    with pytest.raises(PlaybackError, match="layers\\['paths'\\] lacks 'bc'"):
+    with pytest.raises(PlaybackError, match="layers.hybrid.paths lacks 'bc'"):
         playback(engine, home, bag_id, planner="no_vote", overrides={"only_move_base": True})
-    with pytest.raises(PlaybackError, match="layers\\['vote'\\] is 'teb', expected"):
+    with pytest.raises(PlaybackError, match="layers.hybrid.vote is 'teb', expected"):
         playback(engine, home, bag_id, planner="no_vote", overrides={"vote": "teb"})
     assert stored(engine) == ([], [])
 
@@ -245,6 +254,7 @@ def tiny_hybrid_checkpoint(engine, home: Path, dataset_id: int) -> str:
         config={},
         metrics={},
         code_version="test",
+        content_hash=content_hash(payload),
     )
     return name
 
@@ -252,7 +262,7 @@ def tiny_hybrid_checkpoint(engine, home: Path, dataset_id: int) -> str:
 def test_playback_with_the_hybrid_planner(
     engine, home: Path, bag_id: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(registry, "available_planners", lambda: {"hybrid": HybridPlanner})
+    monkeypatch.setattr(registry, "planner_class", {"hybrid": HybridPlanner}.__getitem__)
     with Session(engine) as s:
         bag = s.get(Bag, bag_id)
         first = s.exec(
@@ -269,10 +279,10 @@ def test_playback_with_the_hybrid_planner(
     # to the goal in 16 waypoints, within half their 0.625 m spacing of the straight demo.
     arrays = BagArrays(home / bag.arrays_dir)
     sc = build_scenario(arrays, first.odom_index, first.goal_index, history_s=bag.history_s)
-    layers = HybridPlanner(HybridPlanner.Config(checkpoint=name, threshold=0.6)).plan(sc).layers
-    assert steps[0].hausdorff == pytest.approx(
-        hausdorff(layers["paths"]["move_base"], sc.demo_robot)
-    )
+    hybrid = HybridPlanner(HybridPlanner.Config(checkpoint=name, threshold=0.6))
+    gate = hybrid.plan(sc).layers.hybrid
+    assert gate is not None
+    assert steps[0].hausdorff == pytest.approx(hausdorff(gate.paths["move_base"], sc.demo_robot))
     assert all(st.hausdorff < 0.4 for st in steps[2:])
     cfg = stored(engine)[0][0].config
     assert cfg["planner_config"]["checkpoint"] == name

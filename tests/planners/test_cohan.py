@@ -99,15 +99,18 @@ def test_only_static_people_are_marked() -> None:
     sc = _scenario()
     moving = [Person(4.0, 0.5, -1.0, 0.0, 0.25)]
     res = CohanPlanner().plan(sc, people=moving)
-    assert res.layers["human_layers"].max() == 0
+    assert res.layers.human_layers is not None and res.layers.human_layers.max() == 0
     still = [Person(4.0, 0.5, 0.0, 0.0, 0.25)]
-    assert CohanPlanner().plan(sc, people=still).layers["human_layers"].max() > 140
+    marked = CohanPlanner().plan(sc, people=still).layers
+    assert marked.human_layers is not None and marked.human_layers.max() > 140
+    assert marked.people == tuple(still) and marked.static_people is not None
+    assert marked.static_people.tolist() == [True]
 
 
 def test_empty_map_gives_a_straight_plan() -> None:
     res = CohanPlanner().plan(_scenario(), people=[])
     path = res.path_robot
-    assert res.layers["reached_goal"]
+    assert res.status == "ok" and res.reason == ""
     assert np.allclose(path[0], 0.0) and np.allclose(path[-1], [10.0, 0.0])
     assert np.abs(path[:, 1]).max() < 0.05
 
@@ -127,7 +130,7 @@ def test_static_person_beside_the_corridor_gets_more_clearance() -> None:
     cohan = CohanPlanner().plan(sc, people=people)
     plain_map = build_costmap(sc, CostmapConfig(), footprint_for("jackal"))
     plain = plan_on_costmap(plain_map, sc.goal_robot, costs_fn=global_planner_costs)
-    assert plain is not None and cohan.layers["reached_goal"]
+    assert plain is not None and cohan.status == "ok"
     assert (plain_map.cost == 254).any()  # the walls are in the map
     assert _clearance(plain, person) < 0.6
     assert _clearance(cohan.path_robot, person) > _clearance(plain, person) + 0.5
@@ -139,17 +142,18 @@ def test_plan_is_deterministic_and_reports_layers() -> None:
     a = CohanPlanner().plan(sc, people=people)
     b = CohanPlanner().plan(sc, people=people)
     assert np.array_equal(a.path_robot, b.path_robot)
-    assert {"costmap", "people", "human_layers"} <= set(a.layers)
-    assert "hateb_robot_band" not in a.layers  # local_optimisation defaults to False
+    assert {"costmap", "people", "human_layers"} <= set(a.layers.names())
+    assert a.layers.hateb_robot_band is None  # local_optimisation defaults to False
 
 
 def test_local_optimisation_adds_the_hateb_band() -> None:
     sc = _scenario()
     people = [Person(2.5, 0.3, -0.8, 0.0, 0.25)]
     res = CohanPlanner(CohanConfig(local_optimisation=True)).plan(sc, people=people)
-    band = res.layers["hateb_robot_band"]
-    assert band.shape[1] == 4 and np.allclose(band[0, :3], 0.0)
-    assert len(res.layers["hateb_human_bands"]) == 1  # the moving person got a band
+    band = res.layers.hateb_robot_band
+    assert band is not None and band.shape[1] == 4 and np.allclose(band[0, :3], 0.0)
+    bands = res.layers.hateb_human_bands
+    assert bands is not None and len(bands) == 1  # the moving person got a band
     assert np.linalg.norm(band[-1, :2] - [3.0, 0.0]) < 1e-6  # ends 3 m along the plan
 
 

@@ -172,9 +172,12 @@ def test_generated_scenario_end_to_end(engine, home: Path, tmp_path: Path) -> No
     path = result.path_robot
     assert path.ndim == 2 and path.shape[1] == 2 and path.shape[0] >= 2
     np.testing.assert_allclose(path[0], 0.0, atol=1e-9)
-    timed = result.layers["timed_path"]
-    assert timed.shape == (path.shape[0], 3) and np.all(np.diff(timed[:, 2]) >= 0)
-    assert result.layers["social_layers"].shape[0] == 15
+    timed = result.layers.timed_path
+    assert timed is not None and timed.shape == (path.shape[0], 3)
+    assert np.all(np.diff(timed[:, 2]) >= 0)
+    assert result.layers.social_layers is not None
+    assert result.layers.social_layers.shape[0] == 15
+    assert result.status in ("ok", "partial") and (result.status == "ok") == (not result.reason)
 
 
 def test_people_freeze_at_the_lookahead_unless_released() -> None:

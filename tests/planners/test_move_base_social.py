@@ -23,11 +23,12 @@ def test_keeps_more_clearance_from_a_person_than_move_base() -> None:
     sc = _corridor()
     plain = MoveBasePlanner().plan(sc)
     social = MoveBaseSocialPlanner().plan(sc)
-    assert not social.layers["failed"]
+    assert social.status == "ok"
     assert np.allclose(social.path_robot[0], 0.0) and np.allclose(social.path_robot[-1], [10, 0])
-    [person] = social.layers["people"]
+    assert social.layers.people is not None and social.layers.proxemic is not None
+    [person] = social.layers.people
     assert np.hypot(person.x_m - 5.0, person.y_m - 0.3) < 0.2
-    assert social.layers["proxemic"].max() >= 70
+    assert social.layers.proxemic.max() >= 70
     c_plain = _clearance(plain.path_robot, (5.0, 0.3))
     c_social = _clearance(social.path_robot, (5.0, 0.3))
     assert c_social > c_plain + 0.3
@@ -42,7 +43,8 @@ def test_without_people_it_is_move_base() -> None:
     walls = [((-1.0, -1.6), (12.0, -1.6)), ((-1.0, 1.6), (12.0, 1.6))]
     sc = make_scenario((10.0, 0.0), walls=walls)
     social = MoveBaseSocialPlanner().plan(sc)
-    assert social.layers["people"] == [] and not social.layers["proxemic"].any()
+    assert social.layers.people == () and social.layers.proxemic is not None
+    assert not social.layers.proxemic.any()
     np.testing.assert_array_equal(social.path_robot, MoveBasePlanner().plan(sc).path_robot)
 
 

@@ -4,7 +4,6 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Response
 
-from server.api import annotations
 from server.api.deps import ApiSettingsDep, ExperimenterDep, SessionDep
 from server.api.errors import BODY, responses
 from server.api.models import (
@@ -19,6 +18,7 @@ from server.api.models import (
     id_query,
     text_query,
 )
+from server.usecases import annotations
 
 router = APIRouter(prefix="/annotations", tags=["annotations"])
 AnnotationId = Annotated[int, id_path("annotation")]
@@ -40,7 +40,7 @@ def read_annotations(
     offset: Annotated[int, OFFSET] = 0,
 ) -> Any:
     """Annotations, newest first, filtered and paginated; ``count`` is the total before paging."""
-    data, count = annotations.list_(
+    data, count = annotations.list_annotations(
         session,
         scenario_id=scenario_id,
         bag_id=bag_id,
@@ -72,7 +72,17 @@ def create_annotation(
     """Annotate a scenario, or a bag's time range; needs an ``experimenter`` token (its name
     becomes the author). 404 for an unknown scenario or bag; 422 for two targets or none, a
     range outside the bag, an unknown tag (closed vocabulary) or neither tags nor a note."""
-    return annotations.create(session, body, token.name, settings.annotation_tags)
+    return annotations.create_annotation(
+        session,
+        author=token.name,
+        vocabulary=settings.annotation_tags,
+        scenario_id=body.scenario_id,
+        bag_id=body.bag_id,
+        t_start=body.t_start,
+        t_end=body.t_end,
+        tags=body.tags,
+        note=body.note,
+    )
 
 
 @router.get(
@@ -83,7 +93,7 @@ def create_annotation(
 )
 def read_annotation(session: SessionDep, id: AnnotationId) -> Any:
     """One annotation."""
-    return annotations.get(session, id)
+    return annotations.get_annotation(session, id)
 
 
 @router.patch(
@@ -101,7 +111,14 @@ def update_annotation(
 ) -> Any:
     """Change the tags and/or the note. Only the annotation's author (the token that wrote it)
     or an ``admin`` may: any other token gets 403 naming the author."""
-    return annotations.update(session, id, body, settings.annotation_tags, token)
+    return annotations.update_annotation(
+        session,
+        id,
+        token=token,
+        vocabulary=settings.annotation_tags,
+        tags=body.tags,
+        note=body.note,
+    )
 
 
 @router.delete(
@@ -114,5 +131,5 @@ def update_annotation(
 def delete_annotation(session: SessionDep, token: ExperimenterDep, id: AnnotationId) -> Response:
     """Delete an annotation. Only its author or an ``admin`` may: any other token gets 403
     naming the author."""
-    annotations.delete(session, id, token)
+    annotations.delete_annotation(session, id, token=token)
     return Response(status_code=204)

@@ -4,10 +4,10 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter
 
-from server.api import services
 from server.api.deps import SessionDep
 from server.api.errors import responses
 from server.api.models import DatasetPublic, DatasetsPublic, id_path
+from server.usecases import datasets
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 
@@ -15,7 +15,7 @@ router = APIRouter(prefix="/datasets", tags=["datasets"])
 @router.get("", response_model=DatasetsPublic, summary="List datasets")
 def read_datasets(session: SessionDep) -> Any:
     """Every dataset with its number of bags and scenarios; ``synthetic`` marks generated data."""
-    data = services.list_datasets(session)
+    data = datasets.list_datasets(session)
     return {"data": data, "count": len(data)}
 
 
@@ -24,4 +24,4 @@ def read_datasets(session: SessionDep) -> Any:
 )
 def read_dataset(session: SessionDep, id: Annotated[int, id_path("dataset")]) -> Any:
     """One dataset by id, with its number of bags and scenarios."""
-    return services.get_dataset(session, id)
+    return datasets.get_dataset(session, id)

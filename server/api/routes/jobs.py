@@ -11,29 +11,17 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.sse import EventSourceResponse
 from sqlmodel import Session
 
-from server.api import services
 from server.api.admin_models import EvaluateJobCreate, JobPublic, JobsPublic
 from server.api.deps import AdminDep, ApiSettingsDep, EngineDep, SessionDep
-from server.api.errors import BODY, ApiError, not_found, responses
+from server.api.errors import BODY, responses
 from server.api.models import CompliancePublic, id_path
-from server.db.models import JOB_FINAL_STATES, Job, JobKind, JobStatus
+from server.db.models import JOB_FINAL_STATES, JobKind, JobStatus
+from server.eval.evaluate import PlannerSpec
 from server.jobs import store
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 _WRITE = responses(401, 403, 404, 409, 429, *BODY)
 JobId = Annotated[int, id_path("job", 7)]
-
-
-def _job(session: Session, job_id: int) -> Job:
-    try:
-        return store.get_job(session, job_id)
-    except LookupError as exc:
-        raise not_found(str(exc)) from exc
-
-
-def _view(session: Session, job_id: int) -> dict[str, Any]:
-    job = _job(session, job_id)
-    return store.job_view(job, synthetic=store.job_synthetic(session, job))
 
 
 @router.post("", response_model=JobPublic, status_code=202, responses=_WRITE)
@@ -46,28 +34,15 @@ def create_job(
     ``GET /jobs/{id}/events``. Scenarios already scored with a configuration are not run
     again, so re-posting a finished job costs nothing.
     """
-    from server.planners.registry import available_planners
-
-    known = available_planners()
-    for k, p in enumerate(body.planners):
-        if p.name not in known:
-            raise ApiError(
-                422,
-                f"planners.{k}.name: unknown planner '{p.name}' (available: {', '.join(known)})",
-                detail=[{"loc": ["body", "planners", k, "name"], "msg": "unknown planner"}],
-            )
-    configs = [services.build_planner(p.name, p.params).config for p in body.planners]
-    with services.job_request_errors():
-        job = store.create_evaluate_job(
-            session,
-            body.dataset,
-            [store.PlannerRequest(p.name, p.params) for p in body.planners],
-            configs,
-            created_by=token.name,
-            max_queued=settings.jobs_max_queued,
-        )
+    job = store.create_evaluate_job(
+        session,
+        body.dataset,
+        [PlannerSpec(p.name, tuple(sorted(p.params.items()))) for p in body.planners],
+        created_by=token.name,
+        max_queued=settings.jobs_max_queued,
+    )
     assert job.id is not None
-    return _view(session, job.id)
+    return store.view(session, job.id)
 
 
 @router.get("", response_model=JobsPublic, responses=responses(422))
@@ -80,48 +55,32 @@ def read_jobs(
     offset: Annotated[int, Query(ge=0, le=2**31 - 1, examples=[0])] = 0,
 ) -> Any:
     """Jobs, newest first; ``count`` is the total before paging."""
-    rows, count = store.list_jobs(session, status=status, kind=kind, limit=limit, offset=offset)
-    data = [store.job_view(j, synthetic=store.job_synthetic(session, j)) for j in rows]
+    data, count = store.list_views(session, status=status, kind=kind, limit=limit, offset=offset)
     return {"data": data, "count": count}
 
 
 @router.get("/{id}", response_model=JobPublic, responses=responses(404, 422))
 def read_job(session: SessionDep, id: JobId) -> Any:
     """One job with its progress: done, total, rate (per second) and ETA (seconds)."""
-    return _view(session, id)
+    return store.view(session, id)
 
 
 @router.post("/{id}/cancel", response_model=JobPublic, status_code=202, responses=_WRITE)
 def cancel_job(session: SessionDep, request: Request, _token: AdminDep, id: JobId) -> Any:
     """Cancel a job; needs an ``admin`` token. A queued job is cancelled at once, a running one
     within seconds (scores already stored stay stored). 409 when it has already ended."""
-    try:
-        store.request_cancel(session, id)
-    except LookupError as exc:
-        raise not_found(str(exc)) from exc
-    except store.JobStateError as exc:
-        raise ApiError(409, str(exc)) from exc
+    store.request_cancel(session, id)
     runner = getattr(request.app.state, "runner", None)
     if runner is not None:
         runner.cancel(id)
-    return _view(session, id)
+    return store.view(session, id)
 
 
 @router.get("/{id}/results", response_model=CompliancePublic, responses=responses(404, 422))
 def read_job_results(session: SessionDep, engine: EngineDep, id: JobId) -> Any:
     """The compliance table of an evaluate job's planner configurations over what is scored
     so far (complete once the job is ``done``); CSV/Parquet exports are under ``/results``."""
-    from server.eval.results import load_scores
-
-    job = _job(session, id)
-    if job.kind != "evaluate":
-        raise ApiError(422, f"job {id} is an {job.kind} job; it has no scores")
-    pc_ids = [int(c["planner_config_id"]) for c in (job.result or {}).get("planner_configs", [])]
-    dataset = job.params["dataset"]
-    rows = load_scores(engine, dataset, pc_ids)
-    if not rows:
-        raise not_found(f"job {id} has no scores yet (status {job.status})")
-    return services.compliance(rows, dataset)
+    return store.job_results(session, engine, id)
 
 
 @router.get(
@@ -152,7 +111,7 @@ async def read_job_events(
 
     def fetch() -> dict[str, Any]:
         with Session(engine) as session:
-            return jsonable_encoder(_view(session, id))
+            return jsonable_encoder(store.view(session, id))
 
     first = await anyio.to_thread.run_sync(fetch)  # 404 before the stream starts
 

@@ -5,10 +5,10 @@ from urllib.parse import quote
 
 from fastapi import APIRouter, Query, Response
 
-from server.api import services
-from server.api.deps import EngineDep, SessionDep
+from server.api.deps import EngineDep
 from server.api.errors import responses
 from server.api.models import NO_NUL, CdfPublic, CompliancePublic
+from server.usecases import reports
 
 router = APIRouter(prefix="/results", tags=["results"])
 
@@ -40,7 +40,6 @@ def _attachment(file_name: str) -> str:
     "/cdf", response_model=CdfPublic, summary="CDF of Hausdorff", responses=responses(404, 422)
 )
 def read_cdf(
-    session: SessionDep,
     engine: EngineDep,
     dataset: DatasetQuery,
     planners: Annotated[
@@ -50,9 +49,7 @@ def read_cdf(
 ) -> Any:
     """The paper's curve: % of scenarios with Hausdorff <= each threshold, per planner config;
     404 for an unknown dataset or one without scores for these planners."""
-    rows = services.scores_of(session, engine, dataset, _csv(planners))
-    services.require_rows(rows, dataset)
-    return services.cdf_series(rows, dataset)
+    return reports.cdf_series(reports.scores_of(engine, dataset, _csv(planners)), dataset)
 
 
 @router.get(
@@ -61,11 +58,11 @@ def read_cdf(
     summary="Compliance summary",
     responses=responses(404, 422),
 )
-def read_compliance(session: SessionDep, engine: EngineDep, dataset: DatasetQuery) -> Any:
-    """Per planner config: n, % <= 1 m, % > 3 m, median, p90; and per tag and situation."""
-    rows = services.scores_of(session, engine, dataset)
-    services.require_rows(rows, dataset)
-    return services.compliance(rows, dataset)
+def read_compliance(engine: EngineDep, dataset: DatasetQuery) -> Any:
+    """Per planner config: n, % <= ε, % > the deviation threshold (1 m and 3 m unless
+    SIDEWALK_EPS_M / SIDEWALK_DEVIATION_M say otherwise), median, p90; per tag and situation."""
+    rows = reports.scores_of(engine, dataset)
+    return reports.compliance(rows, dataset)
 
 
 @router.get(
@@ -80,12 +77,11 @@ def read_compliance(session: SessionDep, engine: EngineDep, dataset: DatasetQuer
         **responses(404, 422),
     },
 )
-def read_export_csv(session: SessionDep, engine: EngineDep, dataset: DatasetQuery) -> Response:
+def read_export_csv(engine: EngineDep, dataset: DatasetQuery) -> Response:
     """One row per (scenario, planner config), as the report's ``scores.csv``."""
-    rows = services.scores_of(session, engine, dataset)
-    services.require_rows(rows, dataset)
+    rows = reports.scores_of(engine, dataset)
     return Response(
-        services.export_csv(rows),
+        reports.export_csv(rows),
         media_type="text/csv",
         headers={"Content-Disposition": _attachment(f"{dataset}-scores.csv")},
     )
@@ -105,12 +101,11 @@ def read_export_csv(session: SessionDep, engine: EngineDep, dataset: DatasetQuer
         **responses(404, 422),
     },
 )
-def read_export_parquet(session: SessionDep, engine: EngineDep, dataset: DatasetQuery) -> Response:
+def read_export_parquet(engine: EngineDep, dataset: DatasetQuery) -> Response:
     """As ``export.csv``, in Parquet (schema metadata ``sidewalk`` says whether SYNTHETIC)."""
-    rows = services.scores_of(session, engine, dataset)
-    services.require_rows(rows, dataset)
+    rows = reports.scores_of(engine, dataset)
     return Response(
-        services.export_parquet(rows, dataset),
+        reports.export_parquet(rows, dataset),
         media_type="application/vnd.apache.parquet",
         headers={"Content-Disposition": _attachment(f"{dataset}-scores.parquet")},
     )

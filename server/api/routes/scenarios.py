@@ -4,7 +4,6 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Response
 
-from server.api import services
 from server.api.deps import EngineDep, SessionDep
 from server.api.errors import responses
 from server.api.models import (
@@ -16,10 +15,11 @@ from server.api.models import (
     id_query,
     text_query,
 )
+from server.usecases import planning, scenarios
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 
-# A comma-separated subset of services.BEV_LAYERS, possibly empty (the demonstration only).
+# A comma-separated subset of planning.BEV_LAYERS, possibly empty (the demonstration only).
 _LAYER = "(?:costmap|people|lidar)"
 LAYERS_PATTERN = rf"^\s*(?:{_LAYER}\s*(?:,\s*{_LAYER}\s*)*)?$"
 
@@ -52,7 +52,8 @@ def read_scenarios(
         float | None, Query(ge=0, description="metres; needs planner=", examples=[3.0])
     ] = None,
     compliant: Annotated[
-        bool | None, Query(description="Hausdorff <= 1 m; needs planner=", examples=[False])
+        bool | None,
+        Query(description="Hausdorff <= ε (SIDEWALK_EPS_M, 1 m); needs planner=", examples=[False]),
     ] = None,
     limit: Annotated[int, LIMIT] = 50,
     offset: Annotated[int, OFFSET] = 0,
@@ -60,7 +61,7 @@ def read_scenarios(
     """Scenarios, filtered and paginated; ``count`` is the total before pagination. The score
     filters (``hausdorff_min``, ``hausdorff_max``, ``compliant``) need ``planner`` (422 without
     it) and use that planner's newest scored configuration; 404 for an unknown dataset."""
-    data, count = services.list_scenarios(
+    page = scenarios.list_scenarios(
         session,
         dataset=dataset,
         bag_id=bag_id,
@@ -73,7 +74,7 @@ def read_scenarios(
         limit=limit,
         offset=offset,
     )
-    return {"data": data, "count": count}
+    return {"data": page.items, "count": page.total}
 
 
 @router.get(
@@ -86,7 +87,7 @@ def read_scenario(
     session: SessionDep, engine: EngineDep, id: Annotated[int, id_path("scenario", 42)]
 ) -> Any:
     """One scenario: goal, the human demonstration (robot frame at t) and every stored score."""
-    return services.get_scenario(session, engine, id)
+    return scenarios.get_scenario(session, engine, id)
 
 
 @router.get(
@@ -122,5 +123,5 @@ def read_scenario_bev(
     ] = "costmap,people,lidar",
 ) -> Response:
     """Server-rendered bird's-eye view: demonstration (green), plans, costmap, people, LiDAR."""
-    png = services.bev_png(engine, id, _csv(planners), _csv(layers))
+    png = planning.bev_png(engine, id, _csv(planners), _csv(layers))
     return Response(content=png, media_type="image/png")

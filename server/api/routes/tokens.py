@@ -4,26 +4,22 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Path
 
-from server.api import security
 from server.api.admin_models import TokenCreate, TokenCreated, TokenPublic, TokensPublic
 from server.api.deps import AdminDep, SessionDep
-from server.api.errors import BODY, ApiError, not_found, responses
+from server.api.errors import BODY, responses
 from server.api.models import NO_NUL
+from server.usecases import tokens
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
 _ADMIN = responses(401, 403)
-
-
-def _public(row: Any) -> dict[str, Any]:
-    return {k: getattr(row, k) for k in TokenPublic.model_fields}
 
 
 @router.get("", response_model=TokensPublic, responses=_ADMIN)
 def read_tokens(session: SessionDep, _token: AdminDep) -> Any:
     """Every token (name, role, last use, revoked); needs an ``admin`` token. Never the
     secrets: only their SHA-256 is stored."""
-    rows = security.list_tokens(session)
-    return {"data": [_public(r) for r in rows], "count": len(rows)}
+    rows = [tokens.token_dict(r) for r in tokens.list_tokens(session)]
+    return {"data": rows, "count": len(rows)}
 
 
 @router.post(
@@ -31,11 +27,8 @@ def read_tokens(session: SessionDep, _token: AdminDep) -> Any:
 )
 def create_token(session: SessionDep, _token: AdminDep, body: TokenCreate) -> Any:
     """Create a token; the response holds it this one time. Needs an ``admin`` token."""
-    try:
-        row, token = security.create_token(session, name=body.name, role=body.role)
-    except ValueError as exc:
-        raise ApiError(409, str(exc)) from exc
-    return {**_public(row), "token": token}
+    row, secret = tokens.create_token(session, name=body.name, role=body.role)
+    return {**tokens.token_dict(row), "token": secret}
 
 
 TokenName = Annotated[
@@ -47,10 +40,4 @@ TokenName = Annotated[
 def revoke_token(session: SessionDep, token: AdminDep, name: TokenName) -> Any:
     """Revoke a token by name (kept, marked revoked, refused from now on); needs ``admin``.
     An admin cannot revoke the token it is using (409), so a lab never locks itself out."""
-    if name == token.name:
-        raise ApiError(409, f"'{name}' is the token of this request; revoke it with another")
-    try:
-        row = security.revoke_token(session, name)
-    except LookupError as exc:
-        raise not_found(str(exc)) from exc
-    return _public(row)
+    return tokens.token_dict(tokens.revoke_token(session, name, by=token.name))

@@ -13,18 +13,19 @@ from sqlmodel import Session, select
 from server.data.queries import load_scenario
 from server.db.models import Dataset
 from server.db.models import Scenario as ScenarioRow
+from server.learn.bc_planner import BCConfig, BCPlanner
 from server.learn.checkpoints import (
     CHECKPOINT_FORMAT,
     CheckpointError,
     checkpoint_path,
+    content_hash,
     net_payload,
     register,
     save_file,
 )
+from server.learn.hybrid_planner import HybridConfig, HybridPlanner
 from server.learn.models import BCNet, ClassifierNet, ModelSpec
 from server.learn.train import train_model
-from server.planners.bc import BCConfig, BCPlanner
-from server.planners.hybrid import HybridConfig, HybridPlanner
 from server.planners.move_base import MoveBasePlanner
 from tests.learn import TINY, TINY_BEV
 from tests.learn.fixtures import engine, learn_root, one_thread  # noqa: F401 (pytest fixtures)
@@ -45,16 +46,8 @@ def fixed_hybrid(engine, home: Path, name: str, logit_compliant: float) -> None:
         "bc": {**net_payload("bc", bc), "bev": bev},
         "classifier": {**net_payload("classifier", clf), "bev": bev},
     }
-    save_file(
-        {
-            "format": CHECKPOINT_FORMAT,
-            "kind": "hybrid",
-            "nets": nets,
-            "meta": meta,
-            "finished": True,
-        },
-        path,
-    )
+    payload = {"format": CHECKPOINT_FORMAT, "kind": "hybrid", "nets": nets, "meta": meta}
+    save_file({**payload, "finished": True}, path)
     with Session(engine) as s:
         ds_id = s.exec(select(Dataset.id).where(Dataset.name == "campus")).one()
     register(
@@ -67,6 +60,7 @@ def fixed_hybrid(engine, home: Path, name: str, logit_compliant: float) -> None:
         config={},
         metrics={},
         code_version="test",
+        content_hash=content_hash(payload),
     )
 
 
@@ -96,20 +90,25 @@ def test_hybrid_picks_by_p_compliant(
     out = HybridPlanner(HybridConfig(checkpoint="fixed", threshold=threshold, spacing_m=0.0)).plan(
         sc
     )
-    lay = out.layers
-    assert lay["p_compliant"] == pytest.approx(1.0 / (1.0 + math.exp(-logit)), abs=1e-9)
-    assert lay["vote"] == vote
-    mb = MoveBasePlanner().plan(sc).path_robot
-    np.testing.assert_array_equal(lay["paths"]["move_base"], mb)
-    bc = lay["paths"]["bc"]
+    gate = out.layers.hybrid
+    assert gate is not None
+    assert gate.p_compliant == pytest.approx(1.0 / (1.0 + math.exp(-logit)), abs=1e-9)
+    assert gate.vote == vote
+    mb_result = MoveBasePlanner().plan(sc)
+    mb = mb_result.path_robot
+    np.testing.assert_array_equal(gate.paths["move_base"], mb)
+    bc = gate.paths["bc"]
     assert bc.shape == (17, 2) and np.array_equal(bc[0], [0.0, 0.0])
     np.testing.assert_allclose(bc[-1], sc.goal_robot, atol=1e-5)  # straight-line BC
     np.testing.assert_array_equal(out.path_robot, mb if vote == "move_base" else bc)
-    assert lay["costmap"] is not None and out.duration_s > 0
+    # The status is the chosen candidate's (BC always answers with a path).
+    assert out.status == (mb_result.status if vote == "move_base" else "ok")
+    assert out.layers.costmap is not None and out.duration_s > 0
+    assert out.layers.checkpoint == "fixed"
 
 
 def test_planners_refuse_missing_or_wrong_checkpoints(engine, home: Path) -> None:
-    with pytest.raises(CheckpointError, match="set the checkpoint parameter.*known bc"):
+    with pytest.raises(CheckpointError, match="no bc checkpoint; train one with `sidewalk train"):
         BCPlanner(BCConfig())
     with pytest.raises(CheckpointError, match="no checkpoint named 'ghost'.*none"):
         HybridPlanner(HybridConfig(checkpoint="ghost"))
@@ -133,9 +132,11 @@ def test_trained_planners_plan_from_the_scenario_alone(engine, home: Path) -> No
     np.testing.assert_array_equal(again.path_robot, bc.path_robot)
     hyb = HybridPlanner(HybridConfig(checkpoint=hyb_row.name, spacing_m=0.0))
     out = hyb.plan(sc)
-    assert set(out.layers) >= {"vote", "p_compliant", "paths", "costmap"}
-    assert 0.0 <= out.layers["p_compliant"] <= 1.0
-    assert set(out.layers["paths"]) == {"move_base", "bc"}
+    assert set(out.layers.names()) >= {"hybrid", "costmap", "checkpoint"}
+    gate = out.layers.hybrid
+    assert gate is not None and gate.p_compliant is not None
+    assert 0.0 <= gate.p_compliant <= 1.0
+    assert set(gate.paths) == {"move_base", "bc"}
     # A hybrid checkpoint used by the bc planner gives its D^N-trained BC.
     dn = BCPlanner(BCConfig(checkpoint=hyb_row.name, spacing_m=0.0)).plan(sc)
-    np.testing.assert_array_equal(dn.path_robot, out.layers["paths"]["bc"])
+    np.testing.assert_array_equal(dn.path_robot, gate.paths["bc"])

@@ -1,4 +1,5 @@
-"""Reviewers' annotations: failure-reason tags and a note on a scenario or a bag's time range."""
+"""Reviewers' annotations: failure-reason tags and a note on a scenario or a bag's time range
+(``/annotations``)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,8 @@ from typing import Any
 
 from sqlmodel import Session, col, or_, select
 
-from server.api.errors import ApiError, invalid, not_found
-from server.api.models import AnnotationCreate, AnnotationUpdate
 from server.db.models import Annotation, ApiToken, Bag, Scenario
+from server.usecases.errors import Forbidden, InvalidInput, NotFound
 
 OPEN_TAG = "other"  # with it in the vocabulary, tags outside the vocabulary are accepted
 
@@ -37,65 +37,82 @@ def check_tags(tags: Sequence[str], vocabulary: Sequence[str]) -> list[str]:
     for tag in tags:
         t = tag.strip()
         if not t:
-            raise invalid("tags: a tag may not be empty")
+            raise InvalidInput("tags: a tag may not be empty")
         if t not in out:
             out.append(t)
     unknown = [t for t in out if t not in vocabulary]
     if unknown and OPEN_TAG not in vocabulary:
-        raise invalid(
+        raise InvalidInput(
             f"unknown tag(s) {', '.join(unknown)}; allowed: {', '.join(vocabulary)}",
             detail={"unknown": unknown, "allowed": list(vocabulary)},
         )
     return out
 
 
-def _target(session: Session, body: AnnotationCreate) -> None:
-    if (body.scenario_id is None) == (body.bag_id is None):
-        raise invalid(
+def _target(
+    session: Session,
+    scenario_id: int | None,
+    bag_id: int | None,
+    t_start: float | None,
+    t_end: float | None,
+) -> None:
+    if (scenario_id is None) == (bag_id is None):
+        raise InvalidInput(
             "give exactly one of scenario_id or bag_id",
-            detail={"scenario_id": body.scenario_id, "bag_id": body.bag_id},
+            detail={"scenario_id": scenario_id, "bag_id": bag_id},
         )
-    if body.scenario_id is not None:
-        if body.t_start is not None or body.t_end is not None:
-            raise invalid("t_start and t_end go with bag_id, not scenario_id")
-        if session.get(Scenario, body.scenario_id) is None:
-            raise not_found(f"no scenario {body.scenario_id}")
+    if scenario_id is not None:
+        if t_start is not None or t_end is not None:
+            raise InvalidInput("t_start and t_end go with bag_id, not scenario_id")
+        if session.get(Scenario, scenario_id) is None:
+            raise NotFound(f"no scenario {scenario_id}")
         return
-    if body.t_start is None or body.t_end is None:
-        raise invalid("a bag annotation needs t_start and t_end (seconds)")
-    if body.t_end < body.t_start:
-        raise invalid(
-            f"t_end ({body.t_end}) is before t_start ({body.t_start})",
-            detail={"t_start": body.t_start, "t_end": body.t_end},
+    if t_start is None or t_end is None:
+        raise InvalidInput("a bag annotation needs t_start and t_end (seconds)")
+    if t_end < t_start:
+        raise InvalidInput(
+            f"t_end ({t_end}) is before t_start ({t_start})",
+            detail={"t_start": t_start, "t_end": t_end},
         )
-    bag = session.get(Bag, body.bag_id)
+    bag = session.get(Bag, bag_id)
     if bag is None:
-        raise not_found(f"no bag {body.bag_id}")
-    if body.t_end > bag.duration_s + 1e-6:
-        raise invalid(
-            f"t_end ({body.t_end}) is past the end of bag {bag.id} ({bag.duration_s:.3f} s)",
-            detail={"t_end": body.t_end, "duration_s": bag.duration_s},
+        raise NotFound(f"no bag {bag_id}")
+    if t_end > bag.duration_s + 1e-6:
+        raise InvalidInput(
+            f"t_end ({t_end}) is past the end of bag {bag.id} ({bag.duration_s:.3f} s)",
+            detail={"t_end": t_end, "duration_s": bag.duration_s},
         )
 
 
 def _note_or_tags(tags: Sequence[str], note: str) -> None:
     if not tags and not note.strip():
-        raise invalid("an annotation needs at least one tag or a note")
+        raise InvalidInput("an annotation needs at least one tag or a note")
 
 
-def create(
-    session: Session, body: AnnotationCreate, author: str, vocabulary: Sequence[str]
+def create_annotation(
+    session: Session,
+    *,
+    author: str,
+    vocabulary: Sequence[str],
+    scenario_id: int | None = None,
+    bag_id: int | None = None,
+    t_start: float | None = None,
+    t_end: float | None = None,
+    tags: Sequence[str] = (),
+    note: str = "",
 ) -> dict[str, Any]:
-    tags = check_tags(body.tags, vocabulary)
-    _note_or_tags(tags, body.note)
-    _target(session, body)
+    """Annotate a scenario, or a bag's range [t_start, t_end] (s since its first odometry
+    message); exactly one target, at least one tag or a note, tags from ``vocabulary``."""
+    tags = check_tags(tags, vocabulary)
+    _note_or_tags(tags, note)
+    _target(session, scenario_id, bag_id, t_start, t_end)
     row = Annotation(
-        scenario_id=body.scenario_id,
-        bag_id=body.bag_id,
-        t_start_s=body.t_start,
-        t_end_s=body.t_end,
+        scenario_id=scenario_id,
+        bag_id=bag_id,
+        t_start_s=t_start,
+        t_end_s=t_end,
         tags=tags,
-        note=body.note,
+        note=note,
         author=author,
     )
     session.add(row)
@@ -107,7 +124,7 @@ def create(
 def _get(session: Session, annotation_id: int) -> Annotation:
     row = session.get(Annotation, annotation_id)
     if row is None:
-        raise not_found(f"no annotation {annotation_id}")
+        raise NotFound(f"no annotation {annotation_id}")
     return row
 
 
@@ -115,18 +132,17 @@ def check_owner(row: Annotation, token: ApiToken) -> None:
     """Only the author (the token that wrote it) or an admin may change an annotation."""
     if token.role == "admin" or token.name == row.author:
         return
-    raise ApiError(
-        403,
+    raise Forbidden(
         f"annotation {row.id} belongs to '{row.author}': only its author or an admin may change it",
         detail={"author": row.author, "token": token.name},
     )
 
 
-def get(session: Session, annotation_id: int) -> dict[str, Any]:
+def get_annotation(session: Session, annotation_id: int) -> dict[str, Any]:
     return to_dict(_get(session, annotation_id))
 
 
-def list_(
+def list_annotations(
     session: Session,
     *,
     scenario_id: int | None = None,
@@ -153,17 +169,20 @@ def list_(
     return [to_dict(r) for r in rows[offset : offset + limit]], len(rows)
 
 
-def update(
+def update_annotation(
     session: Session,
     annotation_id: int,
-    body: AnnotationUpdate,
-    vocabulary: Sequence[str],
+    *,
     token: ApiToken,
+    vocabulary: Sequence[str],
+    tags: Sequence[str] | None = None,
+    note: str | None = None,
 ) -> dict[str, Any]:
+    """Change the tags and/or the note (None: keep); only the author or an admin may."""
     row = _get(session, annotation_id)
     check_owner(row, token)
-    tags = check_tags(body.tags, vocabulary) if body.tags is not None else list(row.tags)
-    note = body.note if body.note is not None else row.note
+    tags = check_tags(tags, vocabulary) if tags is not None else list(row.tags)
+    note = note if note is not None else row.note
     _note_or_tags(tags, note)
     row.tags = tags
     row.note = note
@@ -174,7 +193,8 @@ def update(
     return to_dict(row)
 
 
-def delete(session: Session, annotation_id: int, token: ApiToken) -> None:
+def delete_annotation(session: Session, annotation_id: int, *, token: ApiToken) -> None:
+    """Delete an annotation; only its author or an admin may."""
     row = _get(session, annotation_id)
     check_owner(row, token)
     session.delete(row)

@@ -1,9 +1,9 @@
-"""Bearer tokens and roles: viewer < experimenter < admin.
+"""Bearer tokens of the REST API and their roles: viewer < experimenter < admin
+(``sidewalk token``, ``/tokens``, every authenticated request).
 
 Tokens are ``secrets.token_urlsafe(32)``; only their SHA-256 is stored, and a request's token
 is found by the hash of what it presents (compared again in constant time), so the database
-never holds a usable secret. Every write (POST/PUT/PATCH/DELETE) needs a token; reads need one
-only when the server binds a non-loopback address.
+never holds a usable secret.
 """
 
 from __future__ import annotations
@@ -12,22 +12,22 @@ import hashlib
 import hmac
 import secrets
 from datetime import UTC, datetime
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 from sqlmodel import Session, select
 
 from server.db.models import ApiToken
+from server.usecases.errors import Conflict, InvalidInput, NotFound
 
 Role = Literal["viewer", "experimenter", "admin"]
 ROLES: tuple[str, ...] = get_args(Role)
-WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+LAST_USED_RESOLUTION_S = 60.0  # last_used_at is rewritten at most this often per token
 
 
 def role_rank(role: str) -> int:
     """Position of ``role`` in viewer < experimenter < admin."""
     if role not in ROLES:
-        msg = f"unknown role '{role}' (roles: {', '.join(ROLES)})"
-        raise ValueError(msg)
+        raise InvalidInput(f"unknown role '{role}' (roles: {', '.join(ROLES)})")
     return ROLES.index(role)
 
 
@@ -36,12 +36,26 @@ def hash_token(token: str) -> str:
     return hashlib.sha256(token.encode()).hexdigest()
 
 
+def token_dict(row: ApiToken) -> dict[str, Any]:
+    """A token as listed: name, role, dates, revoked; never a secret."""
+    return {
+        "id": row.id,
+        "name": row.name,
+        "role": row.role,
+        "created_at": row.created_at,
+        "last_used_at": row.last_used_at,
+        "revoked": row.revoked,
+    }
+
+
 def create_token(session: Session, *, name: str, role: str) -> tuple[ApiToken, str]:
-    """A new token row and the token itself (shown once, never stored)."""
+    """A new token row and the token itself (to show once, never stored); ``InvalidInput``
+    for an unknown role or an empty name, ``Conflict`` for a name already taken."""
     role_rank(role)
+    if not name.strip():
+        raise InvalidInput("token name is empty")
     if session.exec(select(ApiToken).where(ApiToken.name == name)).first() is not None:
-        msg = f"a token named '{name}' already exists"
-        raise ValueError(msg)
+        raise Conflict(f"a token named '{name}' already exists; pick another name")
     token = secrets.token_urlsafe(32)
     row = ApiToken(name=name, role=role, token_hash=hash_token(token))
     session.add(row)
@@ -51,22 +65,23 @@ def create_token(session: Session, *, name: str, role: str) -> tuple[ApiToken, s
 
 
 def list_tokens(session: Session) -> list[ApiToken]:
+    """Every token, oldest first."""
     return list(session.exec(select(ApiToken).order_by(ApiToken.id)).all())
 
 
-def revoke_token(session: Session, name: str) -> ApiToken:
+def revoke_token(session: Session, name: str, *, by: str | None = None) -> ApiToken:
+    """Mark the token ``name`` revoked (refused from now on; the row is kept). ``by`` is the
+    token making the request: it may not revoke itself, so a lab never locks itself out."""
+    if by is not None and name == by:
+        raise Conflict(f"'{name}' is the token of this request; revoke it with another")
     row = session.exec(select(ApiToken).where(ApiToken.name == name)).first()
     if row is None:
-        msg = f"no token named '{name}'"
-        raise LookupError(msg)
+        raise NotFound(f"no token named '{name}'; `sidewalk token list` shows them")
     row.revoked = True
     session.add(row)
     session.commit()
     session.refresh(row)
     return row
-
-
-LAST_USED_RESOLUTION_S = 60.0  # last_used_at is rewritten at most this often per token
 
 
 def authenticate(session: Session, token: str) -> ApiToken | None:
@@ -79,6 +94,12 @@ def authenticate(session: Session, token: str) -> ApiToken | None:
     row = session.exec(select(ApiToken).where(ApiToken.token_hash == digest)).first()
     if row is None or not hmac.compare_digest(row.token_hash, digest) or row.revoked:
         return None
+    return record_use(session, row)
+
+
+def record_use(session: Session, row: ApiToken) -> ApiToken:
+    """Set ``last_used_at`` to now, at most once per ``LAST_USED_RESOLUTION_S`` (a bearer
+    request or a cookie session of the token)."""
     now = datetime.now(UTC)
     last = row.last_used_at
     if last is not None and last.tzinfo is None:
