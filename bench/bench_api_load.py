@@ -195,6 +195,7 @@ class Round:
     acked_notes: list[str] = field(default_factory=list)
     n: int = 0
     elapsed: float = 0.0
+    server_cpu_s: float = 0.0  # user + system CPU of the server process during the round
 
 
 async def run_round(
@@ -261,6 +262,14 @@ async def run_round(
     await asyncio.gather(*tasks)
     out.elapsed = time.perf_counter() - t0
     return out
+
+
+def cpu_s(proc: subprocess.Popen) -> float:
+    """User + system CPU seconds the server process has used so far."""
+    import psutil
+
+    t = psutil.Process(proc.pid).cpu_times()
+    return t.user + t.system
 
 
 def pct(xs: list[float], q: float) -> float:
@@ -394,8 +403,10 @@ def main() -> None:
         )
 
         results: dict[str, list[Round]] = {"ours": [], "reference": []}
+        server_proc = {"ours": procs[0], "reference": procs[1]}
         for k in range(args.rounds):
             for name, base in (("ours", ours), ("reference", ref)):
+                cpu0 = cpu_s(server_proc[name])
                 rd = asyncio.run(
                     run_round(
                         base,
@@ -409,10 +420,13 @@ def main() -> None:
                         seed=k,
                     )
                 )
+                rd.server_cpu_s = cpu_s(server_proc[name]) - cpu0
                 results[name].append(rd)
                 print(
                     f"round {k + 1} {name:9s}: {rd.n:6d} requests in {rd.elapsed:5.1f} s = "
-                    f"{rd.n / rd.elapsed:7.1f} req/s, errors {len(rd.errors)}"
+                    f"{rd.n / rd.elapsed:7.1f} req/s, server CPU "
+                    f"{1e3 * rd.server_cpu_s / max(rd.n, 1):5.2f} ms/request, "
+                    f"errors {len(rd.errors)}"
                 )
 
         summary: dict[str, dict[str, float]] = {}
@@ -423,6 +437,8 @@ def main() -> None:
             all_l = get_l + post_l
             summary[name] = {
                 "rps": statistics.median(rd.n / rd.elapsed for rd in rounds),
+                # Less moved by other processes than req/s: the server's own CPU per request.
+                "cpu_ms": statistics.median(1e3 * rd.server_cpu_s / max(rd.n, 1) for rd in rounds),
                 "get_p50": pct(get_l, 50),
                 "get_p99": pct(get_l, 99),
                 "post_p50": pct(post_l, 50),
@@ -447,6 +463,7 @@ def main() -> None:
         print("|---|---:|---:|---:|")
         rows = [
             ("throughput, req/s (median of rounds)", "rps", 1.0, "{:.1f}"),
+            ("server CPU per request, ms (median of rounds)", "cpu_ms", 1.0, "{:.2f}"),
             ("GET /scenarios p50, ms", "get_p50", 1e3, "{:.1f}"),
             ("GET /scenarios p99, ms", "get_p99", 1e3, "{:.1f}"),
             ("POST /annotations p50, ms", "post_p50", 1e3, "{:.1f}"),
@@ -464,6 +481,12 @@ def main() -> None:
                 f"| {name}: requests GET / POST, errors | {s['n_get']:,} / {s['n_post']:,}, "
                 f"{s['errors']} | | |"
             )
+        load = os.getloadavg()
+        print(
+            f"\nload average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} "
+            "CPUs (the load generator runs on them too); reference CPU / ours CPU per request = "
+            f"{summary['reference']['cpu_ms'] / summary['ours']['cpu_ms']:.2f}"
+        )
 
         print()
         for name in ("ours", "reference"):

@@ -4,8 +4,9 @@
 Data: one generated SYNTHETIC Jackal campus bag (made once in bench/out/bev/), ingested into a
 throwaway SIDEWALK_HOME; N scenarios spread over the bag.
 
-(a) OURS, renderer alone: `server.eval.bev.render_bev` (matplotlib pyplot, 6 x 6 in at 110 dpi =
-    660 x 660 px, legend, title, axis labels, tight_layout) over precomputed plans of the
+(a) OURS, renderer alone: `server.eval.bev.render_bev` (matplotlib object API, 6 x 6 in at
+    110 dpi = 660 x 660 px, legend, title, axis labels, a fixed axes rectangle, figures reused
+    between renders, RGB PNG at zlib level 1) over precomputed plans of the
     chosen planners, all layers (costmap, LiDAR, people), to a PNG file.
     Our renderer already is matplotlib, so there are two references, both drawing the same
     layers (costmap image, last LiDAR scan, people with velocity arrows, demonstration in
@@ -21,7 +22,8 @@ throwaway SIDEWALK_HOME; N scenarios spread over the bag.
     (`load_scenario` + `plan` + `render_bev`), so the ratio is what the app adds.
 
 Per scenario the median of --repeats renders is kept; the tables give the median and p90 of
-those over the N scenarios, one process, one thread.
+those over the N scenarios, one process, one thread. In (a) the three renderers take turns on
+every render, so a machine's changing load weighs on each alike.
 
     .venv/bin/python bench/bench_bev.py [--scenarios 30] [--repeats 3]
         [--planners move_base_social,straight_line]
@@ -219,6 +221,26 @@ def per_scenario(fn: Callable[[int], Any], n: int, repeats: int) -> list[float]:
     return out
 
 
+def per_scenario_side_by_side(
+    fns: list[Callable[[int], Any]], n: int, repeats: int
+) -> list[list[float]]:
+    """``per_scenario`` for several functions, taking turns on each render: a load that comes
+    and goes on a shared machine then weighs on all of them alike, not on whichever ran then."""
+    for fn in fns:
+        fn(0)  # warm-up
+    out: list[list[float]] = [[] for _ in fns]
+    for i in range(n):
+        ts: list[list[float]] = [[] for _ in fns]
+        for _ in range(repeats):
+            for k, fn in enumerate(fns):
+                t0 = time.perf_counter()
+                fn(i)
+                ts[k].append(time.perf_counter() - t0)
+        for k in range(len(fns)):
+            out[k].append(statistics.median(ts[k]))
+    return out
+
+
 def stats_ms(ts: list[float]) -> tuple[float, float]:
     return statistics.median(ts) * 1e3, float(np.percentile(ts, 90)) * 1e3
 
@@ -308,15 +330,13 @@ def main() -> None:
             (args.save / "mpl-min.png").write_bytes(render_mpl_min(scs[0], plans[0]))
             (args.save / "pil.png").write_bytes(render_pil(scs[0], plans[0]))
 
-        t_ours = per_scenario(ours, n, args.repeats)
-        t_mpl = per_scenario(mpl_min, n, args.repeats)
-        t_pil = per_scenario(pil, n, args.repeats)
+        t_ours, t_mpl, t_pil = per_scenario_side_by_side([ours, mpl_min, pil], n, args.repeats)
         o50, o90 = stats_ms(t_ours)
         print("(a) renderer alone, precomputed plans, all layers")
         print("| renderer | median ms | p90 ms | median PNG KB | ours / this (median) |")
         print("|---|---:|---:|---:|---:|")
         for label, ts, key in (
-            ("ours: `render_bev` (pyplot, legend, labels)", t_ours, "ours"),
+            ("ours: `render_bev` (object API, legend, labels)", t_ours, "ours"),
             ("reference mpl-min: matplotlib object API, same artists, no text", t_mpl, "mpl-min"),
             ("reference pil: numpy + Pillow ImageDraw", t_pil, "pil"),
         ):

@@ -23,6 +23,7 @@ SCRIPTS = (
     "bench_learn.py",
     "bench_bev.py",
     "bench_api_load.py",
+    "bench_overview.py",
     "bench_ingest.py",  # the longest: generates a >= 1 GB bag once into bench/out/
 )
 

@@ -164,7 +164,7 @@ def generate(
                 family=family,
                 robot=robot,
                 bags=bags,
-                seconds=seconds,  # type: ignore[arg-type]
+                seconds=seconds,
                 seed=seed,
                 lidar_h_res_deg=lidar_res_deg,
                 camera=camera,
@@ -191,7 +191,8 @@ def _parse_extrinsics(text: str | None) -> Any:
         raise InvalidInput(
             f"--lidar-extrinsics expects 'x,y,z,roll,pitch,yaw' (m and degrees), got {text!r}"
         )
-    return Extrinsics(tuple(vals[:3]), tuple(vals[3:]))  # type: ignore[arg-type]
+    x, y, z, roll, pitch, yaw = vals
+    return Extrinsics((x, y, z), (roll, pitch, yaw))
 
 
 @app.command()

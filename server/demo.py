@@ -7,7 +7,7 @@ ingests it, scores the planners and prints the summary.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.markup import escape
@@ -17,8 +17,11 @@ from sqlalchemy.engine import Engine
 from server.console import err, evaluate_with_progress, out, print_comparison, print_summary
 from server.console import progress as progress_bars
 
+if TYPE_CHECKING:
+    from server.sim.config import FamilyName, RobotName
+
 # (family, robot, bags, seed, first bag id): 3 Jackal and 3 Spot campus bags, 2 lab bags.
-DEMO_PLAN = (
+DEMO_PLAN: tuple[tuple[FamilyName, RobotName, int, int, int], ...] = (
     ("campus", "jackal", 3, 1, 1),
     ("campus", "spot", 3, 2, 21),
     ("lab", "jackal", 1, 3, 87),
@@ -77,7 +80,7 @@ def demo(
                 family=family,
                 robot=robot,
                 bags=n,
-                seconds=seconds,  # type: ignore[arg-type]
+                seconds=seconds,
                 seed=seed,
                 first_id=first_id,
                 progress=lambda f, task=task: prog.update(task, completed=int(f * 1000)),

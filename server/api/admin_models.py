@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any
 
-from pydantic import ConfigDict, StringConstraints
+from pydantic import StringConstraints
 from sqlmodel import Field, SQLModel
 
 from server.api.models import NO_NUL
@@ -56,9 +56,9 @@ class JobPlanner(SQLModel):
 class EvaluateJobCreate(SQLModel):
     """A batch evaluation: every scenario of ``dataset`` × each planner configuration."""
 
-    model_config = ConfigDict(
-        extra="forbid",
-        json_schema_extra={
+    model_config = {
+        "extra": "forbid",
+        "json_schema_extra": {
             "examples": [
                 {
                     "dataset": "demo-campus",
@@ -70,7 +70,7 @@ class EvaluateJobCreate(SQLModel):
                 }
             ]
         },
-    )
+    }
 
     dataset: Text
     planners: list[JobPlanner] = Field(min_length=1, max_length=50)
@@ -130,10 +130,12 @@ class JobsPublic(SQLModel):
 class ImportCreate(SQLModel):
     """Ingest bags from a path inside a configured data root (``SIDEWALK_DATA_ROOTS``)."""
 
-    model_config = ConfigDict(
-        extra="forbid",
-        json_schema_extra={"examples": [{"path": "scand/2026-12-01", "dataset": "scand-december"}]},
-    )
+    model_config = {
+        "extra": "forbid",
+        "json_schema_extra": {
+            "examples": [{"path": "scand/2026-12-01", "dataset": "scand-december"}]
+        },
+    }
 
     path: Annotated[str, StringConstraints(pattern=NO_NUL, min_length=1, max_length=4096)] = Field(
         description="a .bag file or a folder (searched recursively); relative to a data root, "
@@ -143,18 +145,18 @@ class ImportCreate(SQLModel):
 
 
 class DataRootsPublic(SQLModel):
-    model_config = ConfigDict(
-        json_schema_extra={"examples": [{"roots": ["/srv/sidewalk/data", "/srv/scand"]}]}
-    )
+    model_config = {
+        "json_schema_extra": {"examples": [{"roots": ["/srv/sidewalk/data", "/srv/scand"]}]}
+    }
 
     roots: list[str]
 
 
 class TokenCreate(SQLModel):
-    model_config = ConfigDict(
-        extra="forbid",
-        json_schema_extra={"examples": [{"name": "tablet-1", "role": "experimenter"}]},
-    )
+    model_config = {
+        "extra": "forbid",
+        "json_schema_extra": {"examples": [{"name": "tablet-1", "role": "experimenter"}]},
+    }
 
     name: Text = Field(description="unique; who or what uses it")
     role: Role

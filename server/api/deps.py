@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Generator
-from typing import Annotated
+from collections.abc import AsyncGenerator, Callable, Coroutine
+from typing import Annotated, Any
 from urllib.parse import urlsplit
 
 from fastapi import Depends, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
@@ -23,19 +24,33 @@ WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})  # always need a t
 SESSION_COOKIE = "sidewalk_session"  # HttpOnly, SameSite=Strict (routes/session.py sets it)
 
 
-def get_api_settings(request: Request) -> ApiSettings:
+# The dependencies that do no I/O are ``async def``: FastAPI runs a sync dependency in its
+# thread pool, and each such hop cost a busy list request more than its database queries
+# (bench/bench_api_load.py). Those that touch the database hop only when they do.
+
+
+async def get_api_settings(request: Request) -> ApiSettings:
     return request.app.state.api_settings
 
 
-def get_db_engine() -> Engine:
+async def get_db_engine() -> Engine:
     from server.db.engine import get_engine
 
-    return get_engine()
+    return get_engine()  # cached: no I/O after the first call (which connects nothing)
 
 
-def get_db(engine: Annotated[Engine, Depends(get_db_engine)]) -> Generator[Session, None, None]:
-    with Session(engine) as session:
+async def get_db(
+    engine: Annotated[Engine, Depends(get_db_engine)],
+) -> AsyncGenerator[Session, None]:
+    session = Session(engine)  # connects on first use, in whichever thread uses it
+    try:
         yield session
+    finally:
+        # Closing a session that used the database returns its connection (a rollback: I/O).
+        if session.in_transaction():
+            await run_in_threadpool(session.close)
+        else:
+            session.close()
 
 
 ApiSettingsDep = Annotated[ApiSettings, Depends(get_api_settings)]
@@ -84,7 +99,7 @@ def check_same_origin(request: Request, settings: ApiSettings, *, required: bool
         )
 
 
-def get_token(
+async def get_token(
     request: Request,
     session: SessionDep,
     settings: ApiSettingsDep,
@@ -95,7 +110,7 @@ def get_token(
     counts as none); None without either. ``request.state.auth`` says which."""
     request.state.auth = "none"
     if credentials is not None:
-        row = authenticate(session, credentials.credentials)
+        row = await run_in_threadpool(authenticate, session, credentials.credentials)
         if row is None:
             raise ApiError(401, "invalid or revoked token", headers=_CHALLENGE)
         request.state.auth = "bearer"
@@ -105,7 +120,7 @@ def get_token(
         return None
     if request.method in WRITE_METHODS:
         check_same_origin(request, settings, required=True)
-    row = session_token(session, secret)
+    row = await run_in_threadpool(session_token, session, secret)
     if row is not None:
         request.state.auth = "cookie"
     return row
@@ -114,7 +129,7 @@ def get_token(
 TokenDep = Annotated[ApiToken | None, Depends(get_token)]
 
 
-def access_guard(request: Request, settings: ApiSettingsDep, token: TokenDep) -> None:
+async def access_guard(request: Request, settings: ApiSettingsDep, token: TokenDep) -> None:
     """Writes always need a token or a session; reads need one unless the server binds
     loopback only."""
     if token is not None:
@@ -132,11 +147,11 @@ def access_guard(request: Request, settings: ApiSettingsDep, token: TokenDep) ->
         )
 
 
-def require_role(role: str) -> Callable[[ApiToken | None], ApiToken]:
+def require_role(role: str) -> Callable[[ApiToken | None], Coroutine[Any, Any, ApiToken]]:
     """A dependency that needs a token of at least ``role``."""
     needed = role_rank(role)
 
-    def check(token: TokenDep) -> ApiToken:
+    async def check(token: TokenDep) -> ApiToken:
         if token is None:
             raise ApiError(401, f"this request needs a bearer token ({role})", headers=_CHALLENGE)
         if role_rank(token.role) < needed:

@@ -82,7 +82,7 @@ class InFlightLimit:
     the pool's 30 s timeout, then 500s (seen at 100 clients). Bounded below the pool's size,
     every admitted request can finish. Event streams hold no connection between polls and
     are exempt, so a dashboard's open streams never starve requests. "Plan now" requests
-    (``.../plan``) wait for a plan worker holding no connection, so they have a bound of
+    (``.../plan``) wait for a plan worker holding no connection, so they have places of
     their own, ``plan_limit``: slow plans never take the places other requests need.
     """
 
@@ -162,10 +162,10 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     )
     errors.install(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    # Plan requests get as many places of their own: past the plan queue's bound they are
+    # refused at once (429), not left waiting here.
     app.add_middleware(
-        InFlightLimit,
-        limit=settings.max_in_flight,
-        plan_limit=settings.plan_workers + settings.plan_max_queued,
+        InFlightLimit, limit=settings.max_in_flight, plan_limit=settings.max_in_flight
     )
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware

@@ -202,7 +202,7 @@ class PlannersPublic(SQLModel):
 
 
 class PlanRequest(SQLModel):
-    model_config = {  # type: ignore[assignment]
+    model_config = {
         "json_schema_extra": {
             "examples": [
                 {"scenario_id": 42, "parameters": {"resolution_m": 0.1}},
@@ -352,7 +352,7 @@ Note = Annotated[str, StringConstraints(pattern=NO_NUL, max_length=_NOTE_MAX)]
 class AnnotationCreate(SQLModel):
     """Exactly one target: a scenario, or a bag with a time range (``t_start`` ≤ ``t_end``)."""
 
-    model_config = {  # type: ignore[assignment]
+    model_config = {
         "extra": "forbid",
         "json_schema_extra": {
             "examples": [
@@ -391,7 +391,7 @@ class AnnotationCreate(SQLModel):
 class AnnotationUpdate(SQLModel):
     """Fields left out stay as they are."""
 
-    model_config = {  # type: ignore[assignment]
+    model_config = {
         "extra": "forbid",
         "json_schema_extra": {
             "examples": [

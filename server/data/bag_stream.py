@@ -37,10 +37,10 @@ def iter_raw(
     The order is rosbags': a stable sort by bag time of the connections' indexes taken in the
     order given (what its ``heapq.merge`` over time-only comparisons yields). Chunks are read
     and decompressed ``prefetch_chunks`` ahead in a thread (both release the GIL), so that
-    work overlaps the consumer's. Each view points into its decompressed chunk (about 1 MB):
-    a consumer that keeps a message keeps that chunk alive, so it copies what it keeps or
-    bounds what it holds. Close the generator (``contextlib.closing``) to stop the thread
-    early.
+    work overlaps the consumer's; 0 reads each chunk in the consumer's thread instead. Each
+    view points into its decompressed chunk (about 1 MB): a consumer that keeps a message
+    keeps that chunk alive, so it copies what it keeps or bounds what it holds. Close the
+    generator (``contextlib.closing``) to stop the thread early.
     """
     if reader.bio is None:
         msg = f"{reader.path}: bag is not open"
@@ -69,20 +69,21 @@ def iter_raw(
 
 
 class _ChunkReader:
-    """Reads and decompresses ``visits`` in a thread, at most ``depth`` chunks ahead."""
+    """Reads and decompresses ``visits`` in a thread, at most ``depth`` chunks ahead (with
+    ``depth`` 0, in the caller's thread when asked)."""
 
     def __init__(self, reader: Reader, visits: list[int], depth: int) -> None:
         assert reader.bio is not None
         self._reader = reader
         self._fd = reader.bio.fileno()
         self._visits = visits
-        self._inline = depth <= 0  # no thread: read each chunk when asked for it
         self._queue: queue.Queue[tuple[int, bytes | None, BaseException | None]] = queue.Queue(
             maxsize=max(depth, 1)
         )
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bag-chunks", daemon=True)
-        if not self._inline:
+        self._thread: threading.Thread | None = None  # None: read each chunk when asked
+        if depth > 0:
+            self._thread = threading.Thread(target=self._run, name="bag-chunks", daemon=True)
             self._thread.start()
 
     def _read(self, chunk_pos: int) -> bytes:
@@ -117,7 +118,7 @@ class _ChunkReader:
 
     def next(self, chunk_pos: int) -> bytes:
         """The next visited chunk, decompressed (it must be ``chunk_pos``)."""
-        if self._inline:
+        if self._thread is None:
             return self._read(chunk_pos)
         got, buf, exc = self._queue.get()
         if exc is not None:
@@ -126,7 +127,7 @@ class _ChunkReader:
         return buf
 
     def close(self) -> None:
-        if self._inline:
+        if self._thread is None:
             return
         self._stop.set()
         while True:  # unblock a put in progress

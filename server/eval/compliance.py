@@ -28,8 +28,10 @@ __all__ = [
     "ComplianceSummary",
     "breakdown",
     "cdf",
+    "check_distances",
     "default_thresholds",
     "summarise",
+    "summarise_sorted",
 ]
 
 DEFAULT_EPS_M = PAPER_EPS_M
@@ -66,6 +68,11 @@ def _distances(distances: ArrayLike) -> NDArray[np.float64]:
     if (d < 0).any():
         raise ValueError("distances must be non-negative (metres)")
     return d
+
+
+def check_distances(distances: ArrayLike) -> NDArray[np.float64]:
+    """Distances as a flat float64 array; ValueError for NaN or a negative distance."""
+    return _distances(distances)
 
 
 def default_thresholds(max_m: float = 10.0, step_m: float = 0.05) -> NDArray[np.float64]:
@@ -116,7 +123,17 @@ def summarise(
     deviation: float = DEFAULT_DEVIATION_M,
 ) -> ComplianceSummary:
     """Summarise per-scenario Hausdorff distances (metres) into a :class:`ComplianceSummary`."""
-    d = np.sort(_distances(distances))
+    return summarise_sorted(np.sort(_distances(distances)), eps=eps, deviation=deviation)
+
+
+def summarise_sorted(
+    d: NDArray[np.float64],
+    *,
+    eps: float = DEFAULT_EPS_M,
+    deviation: float = DEFAULT_DEVIATION_M,
+) -> ComplianceSummary:
+    """:func:`summarise` of distances already validated and sorted ascending (float64, no
+    NaN): the overview sorts a planner's distances once and summarises many subsets of them."""
     if d.size == 0:
         nan = float("nan")
         return ComplianceSummary(0, nan, nan, nan, nan, eps=eps, deviation=deviation)

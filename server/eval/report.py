@@ -64,20 +64,35 @@ def curve_label(row: ScoreRow, rows: Sequence[ScoreRow]) -> str:
     return row.planner if len(ids) == 1 else f"{row.planner}#{row.planner_config_id}"
 
 
+def curve_labels(rows: Sequence[ScoreRow]) -> dict[int, str]:
+    """:func:`curve_label` of every planner config in ``rows``, in one pass (calling it per
+    row is quadratic: 10⁵ rows took minutes)."""
+    configs: dict[str, set[int]] = {}
+    for r in rows:
+        configs.setdefault(r.planner, set()).add(r.planner_config_id)
+    return {
+        pc: planner if len(ids) == 1 else f"{planner}#{pc}"
+        for planner, ids in configs.items()
+        for pc in ids
+    }
+
+
 def group_by_curve(rows: Sequence[ScoreRow]) -> dict[str, list[ScoreRow]]:
+    labels = curve_labels(rows)
     out: dict[str, list[ScoreRow]] = {}
     for r in rows:
-        out.setdefault(curve_label(r, rows), []).append(r)
+        out.setdefault(labels[r.planner_config_id], []).append(r)
     return out
 
 
 def score_columns(rows: Sequence[ScoreRow]) -> dict[str, list[Any]]:
     """One list per ``SCORE_COLUMNS`` entry: the per-scenario export (report and API)."""
     cols: dict[str, list[Any]] = {c: [] for c in SCORE_COLUMNS}
+    labels = curve_labels(rows)
     for r in rows:
         for c in SCORE_COLUMNS:
             if c == "planner":
-                cols[c].append(curve_label(r, rows))
+                cols[c].append(labels[r.planner_config_id])
             elif c in ("tags", "situations"):
                 cols[c].append(list(getattr(r, c)))
             else:

@@ -129,7 +129,7 @@ class JobRunner:
         with Session(self.engine) as session:
             session.execute(
                 update(Job)
-                .where(col(Job.id).in_(ids), Job.runner == self.id)
+                .where(col(Job.id).in_(ids), col(Job.runner) == self.id)
                 .values(heartbeat_at=store.now())
             )
             session.commit()
@@ -137,13 +137,16 @@ class JobRunner:
                 select(Job.id).where(col(Job.id).in_(ids), col(Job.cancel_requested))
             ).all()
         for job_id in flagged:
-            self.cancel(int(job_id))  # type: ignore[arg-type]
+            assert job_id is not None  # a stored row's key
+            self.cancel(int(job_id))
 
     # ----------------------------------------------------------------- one job
     def _set(self, job_id: int, **values: Any) -> None:
         with Session(self.engine) as session:
             session.execute(
-                update(Job).where(col(Job.id) == job_id, Job.runner == self.id).values(**values)
+                update(Job)
+                .where(col(Job.id) == job_id, col(Job.runner) == self.id)
+                .values(**values)
             )
             session.commit()
 

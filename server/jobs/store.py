@@ -235,11 +235,11 @@ def claim_next(engine: Engine, runner: str, stale_s: float) -> int | None:
     orphaned = (col(Job.status).in_(("running", "cancelling"))) & or_(
         col(Job.heartbeat_at).is_(None), col(Job.heartbeat_at) < stale
     )
-    runnable = or_(Job.status == "queued", orphaned)
+    runnable = or_(col(Job.status) == "queued", orphaned)
     with Session(engine) as session:
         ids = session.exec(select(Job.id).where(runnable).order_by(col(Job.id)).limit(5)).all()
         for job_id in ids:
-            res = session.execute(
+            res = session.exec(
                 update(Job)
                 .where(col(Job.id) == job_id, runnable)
                 .values(
@@ -252,7 +252,8 @@ def claim_next(engine: Engine, runner: str, stale_s: float) -> int | None:
             )
             session.commit()
             if res.rowcount == 1:
-                return int(job_id)  # type: ignore[arg-type]
+                assert job_id is not None  # a stored row's key
+                return int(job_id)
     return None
 
 

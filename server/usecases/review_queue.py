@@ -222,26 +222,38 @@ def _filtered(
 
 def _annotations_of(
     session: Session, scenarios: Sequence[tuple[int, int, float]]
-) -> dict[int, list[Annotation]]:
-    """The annotations covering each of ``scenarios`` ((id, bag_id, t_s) each)."""
-    out: dict[int, list[Annotation]] = {sid: [] for sid, _, _ in scenarios}
+) -> dict[int, list[list[str]]]:
+    """The tags of each annotation covering each of ``scenarios`` ((id, bag_id, t_s) each).
+
+    Only the columns needed, and of the range annotations only those overlapping the page's
+    times: a bag's whole set as ORM objects made this the queue's costliest step."""
+    out: dict[int, list[list[str]]] = {sid: [] for sid, _, _ in scenarios}
     if not scenarios:
         return out
     ids = [sid for sid, _, _ in scenarios]
-    for a in session.exec(select(Annotation).where(col(Annotation.scenario_id).in_(ids))):
-        assert a.scenario_id is not None
-        out[a.scenario_id].append(a)
+    for sid, tags in session.exec(
+        select(Annotation.scenario_id, Annotation.tags).where(col(Annotation.scenario_id).in_(ids))
+    ):
+        assert sid is not None
+        out[sid].append(list(tags or ()))
     bag_ids = sorted({b for _, b, _ in scenarios})
-    ranged = list(session.exec(select(Annotation).where(col(Annotation.bag_id).in_(bag_ids))))
+    t_lo, t_hi = min(t for _, _, t in scenarios), max(t for _, _, t in scenarios)
+    ranged = session.exec(
+        select(Annotation.bag_id, Annotation.t_start_s, Annotation.t_end_s, Annotation.tags).where(
+            col(Annotation.bag_id).in_(bag_ids),
+            col(Annotation.t_start_s) <= t_hi,
+            col(Annotation.t_end_s) >= t_lo,
+        )
+    ).all()
     for sid, bag_id, t in scenarios:
-        for a in ranged:
+        for a_bag, t_start, t_end, tags in ranged:
             if (
-                a.bag_id == bag_id
-                and a.t_start_s is not None
-                and a.t_end_s is not None
-                and a.t_start_s <= t <= a.t_end_s
+                a_bag == bag_id
+                and t_start is not None
+                and t_end is not None
+                and t_start <= t <= t_end
             ):
-                out[sid].append(a)
+                out[sid].append(list(tags or ()))
     return out
 
 
@@ -253,7 +265,7 @@ def _items(session: Session, rows: Sequence[Any], with_scores: bool, with_vs: bo
     items = []
     for r in rows:
         notes = covering[r.id]
-        tags = sorted({t for a in notes for t in a.tags})
+        tags = sorted({t for note_tags in notes for t in note_tags})
         h = r.hausdorff if with_scores else None
         item: dict[str, Any] = {
             "id": r.id,

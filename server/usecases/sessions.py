@@ -39,7 +39,7 @@ def sign_in(session: Session, token: str, *, ttl_s: float) -> SignedIn | None:
     if row is None:
         return None
     now = datetime.now(UTC)
-    session.exec(delete(WebSession).where(col(WebSession.expires_at) <= now))  # type: ignore[call-overload]
+    session.exec(delete(WebSession).where(col(WebSession.expires_at) <= now))
     secret = secrets.token_urlsafe(32)
     expires_at = now + timedelta(seconds=ttl_s)
     assert row.id is not None
@@ -71,7 +71,7 @@ def session_token(session: Session, secret: str) -> ApiToken | None:
 def sign_out(session: Session, secret: str) -> bool:
     """End the session of ``secret``; False when there was none (already ended or expired)."""
     result = session.exec(
-        delete(WebSession).where(col(WebSession.session_hash) == hash_token(secret))  # type: ignore[call-overload]
+        delete(WebSession).where(col(WebSession.session_hash) == hash_token(secret))
     )
     session.commit()
     return bool(result.rowcount)

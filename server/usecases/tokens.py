@@ -14,7 +14,7 @@ import secrets
 from datetime import UTC, datetime
 from typing import Any, Literal, get_args
 
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.db.models import ApiToken
 from server.usecases.errors import Conflict, InvalidInput, NotFound
@@ -66,7 +66,7 @@ def create_token(session: Session, *, name: str, role: str) -> tuple[ApiToken, s
 
 def list_tokens(session: Session) -> list[ApiToken]:
     """Every token, oldest first."""
-    return list(session.exec(select(ApiToken).order_by(ApiToken.id)).all())
+    return list(session.exec(select(ApiToken).order_by(col(ApiToken.id))).all())
 
 
 def revoke_token(session: Session, name: str, *, by: str | None = None) -> ApiToken:

@@ -71,7 +71,7 @@ def train(
             find_dataset(session, cfg.ood_dataset)
     try:
         ckpt = train_model(
-            kind,  # type: ignore[arg-type]
+            kind,
             engine=engine,
             home=get_settings().home,
             dataset=dataset,

@@ -24,9 +24,9 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session, col, select
 
 from server.db.models import Bag, Scenario, Score, ScorePath
-from server.viz.layers import _write_atomic, detected_people, with_people
+from server.viz.layers import _write_atomic, full_scene
 from server.viz.scene3d import draw_scenario
-from server.viz.scene_payload import SceneData, SceneError, load_scene
+from server.viz.scene_payload import SceneData, SceneError
 
 if TYPE_CHECKING:
     import viser
@@ -36,12 +36,6 @@ if TYPE_CHECKING:
 PAGE_VERSION = 1
 CACHE_DIR = "cache/view3d"
 LOOPBACK = "127.0.0.1"
-
-
-def full_scene(engine: Engine, home: Path, scenario_id: int) -> SceneData:
-    """The scene with every layer, detected people included (computed if not cached)."""
-    data = load_scene(engine, home, scenario_id)
-    return with_people(data, detected_people(engine, home, scenario_id))
 
 
 def page_key(engine: Engine, scenario_id: int) -> str:

@@ -22,30 +22,22 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
 from server.db.models import Bag, PlannerConfig, Scenario
-from server.viz.scene_payload import PeopleLayer, SceneData, SceneError
-
-if TYPE_CHECKING:  # a runtime import would compile numba kernels on the payload's import
-    from server.planners.move_base import MoveBaseConfig
+from server.viz.scene_payload import (
+    PeopleLayer,
+    SceneData,
+    SceneError,
+    load_scene,
+    move_base_config,
+)
 
 CACHE_DIR = "cache/scene"
-
-
-def move_base_config(stored: dict[str, Any] | None) -> MoveBaseConfig:
-    """move_base's config from a stored PlannerConfig.config (unknown keys ignored, so a
-    config stored by an older version still gives its costmap), or the defaults."""
-    from server.planners.move_base import MoveBaseConfig
-
-    if not stored:
-        return MoveBaseConfig()
-    names = {f.name for f in dataclasses.fields(MoveBaseConfig)}
-    return MoveBaseConfig(**{k: v for k, v in stored.items() if k in names})
 
 
 def _digest(obj: Any) -> str:
@@ -201,3 +193,9 @@ def _move_base_row(engine: Engine, scenario_id: int) -> PlannerConfig | None:
             .where(Score.scenario_id == scenario_id, PlannerConfig.planner == "move_base")
             .order_by(col(PlannerConfig.created_at).desc(), col(PlannerConfig.id).desc())
         ).first()
+
+
+def full_scene(engine: Engine, home: Path, scenario_id: int) -> SceneData:
+    """The scene with every layer, detected people included (computed if not cached)."""
+    data = load_scene(engine, home, scenario_id)
+    return with_people(data, detected_people(engine, home, scenario_id))

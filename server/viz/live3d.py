@@ -121,7 +121,7 @@ class LiveViewer:
 
     def show(self, scenario_id: int) -> SceneData:
         """Load and draw a scenario (detected people computed if not cached)."""
-        from server.viz.export import full_scene
+        from server.viz.layers import full_scene
 
         data = full_scene(self.engine, self.home, scenario_id)
         with self._lock:

@@ -22,9 +22,9 @@ import threading
 import weakref
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba as nb
 import numpy as np
@@ -38,6 +38,9 @@ from server.data.frames import interpolate_poses, poses_to_robot_frame, to_robot
 from server.db.models import Bag, Dataset, PlannerConfig, Scenario, Score
 from server.eval.hausdorff_pair import HausdorffPair, hausdorff_pair
 from server.eval.stored_paths import load_paths
+
+if TYPE_CHECKING:  # a runtime import would compile numba kernels on the payload's import
+    from server.planners.move_base import MoveBaseConfig
 
 FORMAT = "sidewalk.scene.v1"
 EPS_M = 1.0  # compliance threshold of the paper (m), as everywhere in the API
@@ -303,11 +306,21 @@ def _people_truth(arrays: BagArrays, t_ns: int, pose: NDArray[np.float64]) -> Pe
 
 
 # ------------------------------------------------------------------------------- loading
+def move_base_config(stored: dict[str, Any] | None) -> MoveBaseConfig:
+    """move_base's config from a stored PlannerConfig.config (unknown keys ignored, so a
+    config stored by an older version still gives its costmap), or the defaults."""
+    from server.planners.move_base import MoveBaseConfig
+
+    if not stored:
+        return MoveBaseConfig()
+    names = {f.name for f in fields(MoveBaseConfig)}
+    return MoveBaseConfig(**{k: v for k, v in stored.items() if k in names})
+
+
 def _costmap_window(
     goal_xy: NDArray[np.float64], configs: Sequence[PlannerConfig]
 ) -> CostmapWindow:
     from server.planners.costmap import costmap_window
-    from server.viz.layers import move_base_config
 
     # The newest scored move_base config, as server.viz.layers.costmap_png draws it.
     mine = [c for c in configs if c.planner == "move_base"]

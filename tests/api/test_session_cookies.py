@@ -24,9 +24,7 @@ def _sign_in(client, token: str, origin: str | None = SELF):  # noqa: ANN001, AN
 
 def _annotations(env: Env, note: str) -> int:
     with Session(env.engine) as s:  # type: ignore[arg-type]
-        return s.exec(
-            select(func.count(col(Annotation.id))).where(Annotation.note == note)
-        ).one()
+        return s.exec(select(func.count(col(Annotation.id))).where(Annotation.note == note)).one()
 
 
 def test_sign_in_sets_an_httponly_strict_cookie_and_stores_only_its_hash(env, tokens) -> None:

@@ -37,14 +37,16 @@ def tied_bag(path: Path, compression: Writer.CompressionFormat | None) -> Path:
     return path
 
 
-def both(path: Path, topics: list[str]) -> tuple[list, list]:
+def both(path: Path, topics: list[str], prefetch: int = 4) -> tuple[list, list]:
     with AnyReader([path]) as reader:
         by_topic = {c.topic: c for c in reader.connections}
         conns = [by_topic[t] for t in topics]
         theirs = [(c.id, t, bytes(raw)) for c, t, raw in reader.messages(connections=conns)]
         ours = [
             (cid, t, bytes(raw))
-            for cid, t, raw in iter_raw(reader.readers[0], [c.id for c in conns])
+            for cid, t, raw in iter_raw(
+                reader.readers[0], [c.id for c in conns], prefetch_chunks=prefetch
+            )
         ]
     return theirs, ours
 
@@ -53,13 +55,14 @@ def both(path: Path, topics: list[str]) -> tuple[list, list]:
     "compression", [None, Writer.CompressionFormat.LZ4, Writer.CompressionFormat.BZ2]
 )
 @pytest.mark.parametrize("topics", [["/odom", "/cloud", "/late"], ["/late", "/odom"], ["/cloud"]])
+@pytest.mark.parametrize("prefetch", [0, 1, 4])  # 0: no reading thread
 def test_same_messages_in_the_same_order(
-    tmp_path: Path, compression: Writer.CompressionFormat | None, topics: list[str]
+    tmp_path: Path, compression: Writer.CompressionFormat | None, topics: list[str], prefetch: int
 ) -> None:
     path = tied_bag(tmp_path / "t.bag", compression)
     with AnyReader([path]) as reader:
         assert len(reader.readers[0].chunks) > 5  # messages cross chunk boundaries
-    theirs, ours = both(path, topics)
+    theirs, ours = both(path, topics, prefetch)
     assert len(theirs) >= 39
     assert ours == theirs  # ties broken the same way: by the order the connections are given
 

@@ -242,12 +242,15 @@ def test_lidar_missing_frame_id_defaults(engine, home: Path, tmp_path: Path, rob
     assert rows(engine, Bag)[0].n_scans == 1
 
 
-def test_undecodable_cloud_is_skipped_with_a_warning(engine, home: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("bad", [0, 4])  # the first cloud is decoded by the reading thread
+def test_undecodable_cloud_is_skipped_with_a_warning(
+    engine, home: Path, tmp_path: Path, bad: int
+) -> None:
     msgs = straight_drive(600)
     for k in range(10):
         t = BASE_NS + k * 100_000_000
         pts = wall_cloud(16)
-        if k == 4:  # no z field
+        if k == bad:  # no z field
             pts = np.zeros(16, dtype=[("x", "<f4"), ("y", "<f4"), ("intensity", "<f4")])
         msgs.append(Msg("/velodyne_points", t, pointcloud(t, pts)))
     bag = write_bag(tmp_path / "A_Jackal_T_T_Mon_Dec_14_1.bag", msgs)
@@ -258,4 +261,4 @@ def test_undecodable_cloud_is_skipped_with_a_warning(engine, home: Path, tmp_pat
     assert b.n_scans == 9
     arrays = BagArrays(home / b.arrays_dir)
     assert arrays.scan_offsets.tolist() == [16 * k for k in range(10)]
-    assert BASE_NS + 400_000_000 not in arrays.scan_t_ns.tolist()
+    assert BASE_NS + bad * 100_000_000 not in arrays.scan_t_ns.tolist()

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Response
 from server.api.deps import EngineDep
 from server.api.errors import responses
 from server.api.models import NO_NUL, CdfPublic, CompliancePublic
-from server.usecases import reports
+from server.usecases import overview, reports
 
 router = APIRouter(prefix="/results", tags=["results"])
 
@@ -49,7 +49,7 @@ def read_cdf(
 ) -> Any:
     """The paper's curve: % of scenarios with Hausdorff <= each threshold, per planner config;
     404 for an unknown dataset or one without scores for these planners."""
-    return reports.cdf_series(reports.scores_of(engine, dataset, _csv(planners)), dataset)
+    return overview.cdf_of(engine, dataset, _csv(planners))
 
 
 @router.get(
@@ -61,8 +61,7 @@ def read_cdf(
 def read_compliance(engine: EngineDep, dataset: DatasetQuery) -> Any:
     """Per planner config: n, % <= ε, % > the deviation threshold (1 m and 3 m unless
     SIDEWALK_EPS_M / SIDEWALK_DEVIATION_M say otherwise), median, p90; per tag and situation."""
-    rows = reports.scores_of(engine, dataset)
-    return reports.compliance(rows, dataset)
+    return overview.compliance_of(engine, dataset)
 
 
 @router.get(

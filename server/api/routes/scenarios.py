@@ -3,6 +3,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Response
+from fastapi.responses import JSONResponse
 
 from server.api.deps import EngineDep, SessionDep
 from server.api.errors import responses
@@ -57,24 +58,35 @@ def read_scenarios(
     ] = None,
     limit: Annotated[int, LIMIT] = 50,
     offset: Annotated[int, OFFSET] = 0,
-) -> Any:
+) -> Response:
     """Scenarios, filtered and paginated; ``count`` is the total before pagination. The score
     filters (``hausdorff_min``, ``hausdorff_max``, ``compliant``) need ``planner`` (422 without
     it) and use that planner's newest scored configuration; 404 for an unknown dataset."""
-    page = scenarios.list_scenarios(
-        session,
-        dataset=dataset,
-        bag_id=bag_id,
-        label=label,
-        robot=robot,
-        planner=planner,
-        hausdorff_min=hausdorff_min,
-        hausdorff_max=hausdorff_max,
-        compliant=compliant,
-        limit=limit,
-        offset=offset,
-    )
-    return {"data": page.items, "count": page.total}
+    try:
+        page = scenarios.list_scenarios(
+            session,
+            dataset=dataset,
+            bag_id=bag_id,
+            label=label,
+            robot=robot,
+            planner=planner,
+            hausdorff_min=hausdorff_min,
+            hausdorff_max=hausdorff_max,
+            compliant=compliant,
+            limit=limit,
+            offset=offset,
+        )
+    finally:
+        # Give the connection back here, in the worker thread: left to the dependency, the
+        # close is one more thread-pool hop after the response, on the busiest request.
+        session.close()
+    # The items already are ScenarioPublic's JSON (the use case's one serialisation), so they
+    # skip the response model's validation (about a third of this busy request's time); the
+    # schema stays documented by response_model. ``hausdorff`` is null without a planner,
+    # as the model's default gives it.
+    for d in page.items:
+        d.setdefault("hausdorff", None)
+    return JSONResponse({"data": page.items, "count": page.total})
 
 
 @router.get(

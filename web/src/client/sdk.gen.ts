@@ -2,7 +2,7 @@
 
 import type { Client, Options as Options2, TDataShape } from './client';
 import { client } from './client.gen';
-import type { AnnotationsCreateAnnotationData, AnnotationsCreateAnnotationErrors, AnnotationsCreateAnnotationResponses, AnnotationsDeleteAnnotationData, AnnotationsDeleteAnnotationErrors, AnnotationsDeleteAnnotationResponses, AnnotationsReadAnnotationData, AnnotationsReadAnnotationErrors, AnnotationsReadAnnotationResponses, AnnotationsReadAnnotationsData, AnnotationsReadAnnotationsErrors, AnnotationsReadAnnotationsResponses, AnnotationsReadAnnotationTagsData, AnnotationsReadAnnotationTagsErrors, AnnotationsReadAnnotationTagsResponses, AnnotationsUpdateAnnotationData, AnnotationsUpdateAnnotationErrors, AnnotationsUpdateAnnotationResponses, BagsReadBagData, BagsReadBagErrors, BagsReadBagResponses, BagsReadBagsData, BagsReadBagsErrors, BagsReadBagsResponses, BagsReadBagTimelineData, BagsReadBagTimelineErrors, BagsReadBagTimelineResponses, DatasetsImportBagsData, DatasetsImportBagsErrors, DatasetsImportBagsResponses, DatasetsReadDataRootsData, DatasetsReadDataRootsErrors, DatasetsReadDataRootsResponses, DatasetsReadDatasetData, DatasetsReadDatasetErrors, DatasetsReadDatasetResponses, DatasetsReadDatasetsData, DatasetsReadDatasetsErrors, DatasetsReadDatasetsResponses, HealthReadHealthData, HealthReadHealthErrors, HealthReadHealthResponses, JobsCancelJobData, JobsCancelJobErrors, JobsCancelJobResponses, JobsCreateJobData, JobsCreateJobErrors, JobsCreateJobResponses, JobsReadJobData, JobsReadJobErrors, JobsReadJobEventsData, JobsReadJobEventsErrors, JobsReadJobEventsResponses, JobsReadJobResponses, JobsReadJobResultsData, JobsReadJobResultsErrors, JobsReadJobResultsResponses, JobsReadJobsData, JobsReadJobsErrors, JobsReadJobsResponses, PlannersCreatePlanData, PlannersCreatePlanErrors, PlannersCreatePlanResponses, PlannersReadPlannerData, PlannersReadPlannerErrors, PlannersReadPlannerResponses, PlannersReadPlannersData, PlannersReadPlannersErrors, PlannersReadPlannersResponses, ResultsReadCdfData, ResultsReadCdfErrors, ResultsReadCdfResponses, ResultsReadComplianceData, ResultsReadComplianceErrors, ResultsReadComplianceResponses, ResultsReadExportCsvData, ResultsReadExportCsvErrors, ResultsReadExportCsvResponses, ResultsReadExportParquetData, ResultsReadExportParquetErrors, ResultsReadExportParquetResponses, ReviewReadQueueData, ReviewReadQueueErrors, ReviewReadQueueResponses, ReviewReadSampleData, ReviewReadSampleErrors, ReviewReadSampleResponses, ReviewReadSampleTallyCsvData, ReviewReadSampleTallyCsvErrors, ReviewReadSampleTallyCsvResponses, ScenariosReadScenarioBevData, ScenariosReadScenarioBevErrors, ScenariosReadScenarioBevResponses, ScenariosReadScenarioData, ScenariosReadScenarioErrors, ScenariosReadScenarioResponses, ScenariosReadScenariosData, ScenariosReadScenariosErrors, ScenariosReadScenariosResponses, ScenesReadBagCameraData, ScenesReadBagCameraErrors, ScenesReadBagCameraResponses, ScenesReadScenarioCameraData, ScenesReadScenarioCameraErrors, ScenesReadScenarioCameraResponses, ScenesReadSceneCostmapData, ScenesReadSceneCostmapErrors, ScenesReadSceneCostmapResponses, ScenesReadSceneData, ScenesReadSceneErrors, ScenesReadScenePeopleData, ScenesReadScenePeopleErrors, ScenesReadScenePeopleResponses, ScenesReadSceneResponses, ScenesReadSceneView3dData, ScenesReadSceneView3dErrors, ScenesReadSceneView3dResponses, ScenesStartLiveViewData, ScenesStartLiveViewErrors, ScenesStartLiveViewResponses, ScenesStopLiveViewData, ScenesStopLiveViewErrors, ScenesStopLiveViewResponses, SessionReadSessionData, SessionReadSessionErrors, SessionReadSessionResponses, TokensCreateTokenData, TokensCreateTokenErrors, TokensCreateTokenResponses, TokensReadTokensData, TokensReadTokensErrors, TokensReadTokensResponses, TokensRevokeTokenData, TokensRevokeTokenErrors, TokensRevokeTokenResponses } from './types.gen';
+import type { AnnotationsCreateAnnotationData, AnnotationsCreateAnnotationErrors, AnnotationsCreateAnnotationResponses, AnnotationsDeleteAnnotationData, AnnotationsDeleteAnnotationErrors, AnnotationsDeleteAnnotationResponses, AnnotationsReadAnnotationData, AnnotationsReadAnnotationErrors, AnnotationsReadAnnotationResponses, AnnotationsReadAnnotationsData, AnnotationsReadAnnotationsErrors, AnnotationsReadAnnotationsResponses, AnnotationsReadAnnotationTagsData, AnnotationsReadAnnotationTagsErrors, AnnotationsReadAnnotationTagsResponses, AnnotationsUpdateAnnotationData, AnnotationsUpdateAnnotationErrors, AnnotationsUpdateAnnotationResponses, BagsReadBagData, BagsReadBagErrors, BagsReadBagResponses, BagsReadBagsData, BagsReadBagsErrors, BagsReadBagsResponses, BagsReadBagTimelineData, BagsReadBagTimelineErrors, BagsReadBagTimelineResponses, DatasetsImportBagsData, DatasetsImportBagsErrors, DatasetsImportBagsResponses, DatasetsReadDataRootsData, DatasetsReadDataRootsErrors, DatasetsReadDataRootsResponses, DatasetsReadDatasetData, DatasetsReadDatasetErrors, DatasetsReadDatasetResponses, DatasetsReadDatasetsData, DatasetsReadDatasetsErrors, DatasetsReadDatasetsResponses, HealthReadHealthData, HealthReadHealthErrors, HealthReadHealthResponses, JobsCancelJobData, JobsCancelJobErrors, JobsCancelJobResponses, JobsCreateJobData, JobsCreateJobErrors, JobsCreateJobResponses, JobsReadJobData, JobsReadJobErrors, JobsReadJobEventsData, JobsReadJobEventsErrors, JobsReadJobEventsResponses, JobsReadJobResponses, JobsReadJobResultsData, JobsReadJobResultsErrors, JobsReadJobResultsResponses, JobsReadJobsData, JobsReadJobsErrors, JobsReadJobsResponses, PlannersCreatePlanData, PlannersCreatePlanErrors, PlannersCreatePlanResponses, PlannersReadPlannerData, PlannersReadPlannerErrors, PlannersReadPlannerResponses, PlannersReadPlannersData, PlannersReadPlannersErrors, PlannersReadPlannersResponses, ResultsReadCdfData, ResultsReadCdfErrors, ResultsReadCdfResponses, ResultsReadComplianceData, ResultsReadComplianceErrors, ResultsReadComplianceResponses, ResultsReadExportCsvData, ResultsReadExportCsvErrors, ResultsReadExportCsvResponses, ResultsReadExportParquetData, ResultsReadExportParquetErrors, ResultsReadExportParquetResponses, ReviewReadQueueData, ReviewReadQueueErrors, ReviewReadQueueResponses, ReviewReadSampleData, ReviewReadSampleErrors, ReviewReadSampleResponses, ReviewReadSampleTallyCsvData, ReviewReadSampleTallyCsvErrors, ReviewReadSampleTallyCsvResponses, ScenariosReadScenarioBevData, ScenariosReadScenarioBevErrors, ScenariosReadScenarioBevResponses, ScenariosReadScenarioData, ScenariosReadScenarioErrors, ScenariosReadScenarioResponses, ScenariosReadScenariosData, ScenariosReadScenariosErrors, ScenariosReadScenariosResponses, ScenesReadBagCameraData, ScenesReadBagCameraErrors, ScenesReadBagCameraResponses, ScenesReadScenarioCameraData, ScenesReadScenarioCameraErrors, ScenesReadScenarioCameraResponses, ScenesReadSceneCostmapData, ScenesReadSceneCostmapErrors, ScenesReadSceneCostmapResponses, ScenesReadSceneData, ScenesReadSceneErrors, ScenesReadScenePeopleData, ScenesReadScenePeopleErrors, ScenesReadScenePeopleResponses, ScenesReadSceneResponses, ScenesReadSceneView3dData, ScenesReadSceneView3dErrors, ScenesReadSceneView3dResponses, ScenesStartLiveViewData, ScenesStartLiveViewErrors, ScenesStartLiveViewResponses, ScenesStopLiveViewData, ScenesStopLiveViewErrors, ScenesStopLiveViewResponses, SessionCreateSessionData, SessionCreateSessionErrors, SessionCreateSessionResponses, SessionDeleteSessionData, SessionDeleteSessionErrors, SessionDeleteSessionResponses, SessionReadSessionData, SessionReadSessionErrors, SessionReadSessionResponses, TokensCreateTokenData, TokensCreateTokenErrors, TokensCreateTokenResponses, TokensReadTokensData, TokensReadTokensErrors, TokensReadTokensResponses, TokensRevokeTokenData, TokensRevokeTokenErrors, TokensRevokeTokenResponses } from './types.gen';
 
 export type Options<TData extends TDataShape = TDataShape, ThrowOnError extends boolean = boolean, TResponse = unknown> = Options2<TData, ThrowOnError, TResponse> & {
     /**
@@ -297,8 +297,12 @@ export const plannersReadPlanner = <ThrowOnError extends boolean = false>(option
  * Plan one scenario now
  *
  * Run a planner on one scenario now and score it against the demonstration (nothing is
- * stored); needs an ``experimenter`` token. 404 for an unknown planner or scenario, 422 for a
- * parameter the planner does not have or a value it refuses.
+ * stored); needs an ``experimenter`` token. The plan runs on the server's plan workers, never
+ * on the request's thread, so other requests go on meanwhile. The same plan asked again
+ * (scenario, planner configuration) answers from a cache: header ``X-Sidewalk-Plan-Cache``
+ * says ``hit`` or ``miss``. 404 for an unknown planner or scenario, 422 for a parameter the
+ * planner does not have or a value it refuses, 429 when every worker and queue place is
+ * taken, 504 past ``SIDEWALK_PLAN_TIMEOUT_S`` (the plan runs on and is cached).
  */
 export const plannersCreatePlan = <ThrowOnError extends boolean = false>(options: Options<PlannersCreatePlanData, ThrowOnError>) => (options.client ?? client).post<PlannersCreatePlanResponses, PlannersCreatePlanErrors, ThrowOnError>({
     security: [{ scheme: 'bearer', type: 'http' }],
@@ -512,6 +516,15 @@ export const scenesStartLiveView = <ThrowOnError extends boolean = false>(option
 });
 
 /**
+ * Sign out: end the cookie session
+ *
+ * End this browser's session and clear its cookie (204 also when there was none, so
+ * signing out twice is harmless). A bearer token is not affected: revoke it with
+ * ``DELETE /tokens/{name}``. 403 for a request from another site.
+ */
+export const sessionDeleteSession = <ThrowOnError extends boolean = false>(options?: Options<SessionDeleteSessionData, ThrowOnError>) => (options?.client ?? client).delete<SessionDeleteSessionResponses, SessionDeleteSessionErrors, ThrowOnError>({ url: '/api/v1/session', ...options });
+
+/**
  * The caller's token and role
  *
  * The caller's token name and role (from the bearer header or the session cookie, as
@@ -523,6 +536,24 @@ export const sessionReadSession = <ThrowOnError extends boolean = false>(options
     security: [{ scheme: 'bearer', type: 'http' }],
     url: '/api/v1/session',
     ...options
+});
+
+/**
+ * Sign in: exchange a token for a session cookie
+ *
+ * Check the token and set an HttpOnly, SameSite=Strict cookie ``sidewalk_session`` for
+ * ``SIDEWALK_API_SESSION_TTL_H`` hours (Secure over https); later requests from this
+ * browser need no Authorization header, and their writes must come from this server's own
+ * pages (``Origin``). 401 for an unknown or revoked token, 403 for a request from another
+ * site. A session ends at sign-out, at expiry, or when its token is revoked.
+ */
+export const sessionCreateSession = <ThrowOnError extends boolean = false>(options: Options<SessionCreateSessionData, ThrowOnError>) => (options.client ?? client).post<SessionCreateSessionResponses, SessionCreateSessionErrors, ThrowOnError>({
+    url: '/api/v1/session',
+    ...options,
+    headers: {
+        'Content-Type': 'application/json',
+        ...options.headers
+    }
 });
 
 /**

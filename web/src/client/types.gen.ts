@@ -1611,6 +1611,18 @@ export type SessionPublic = {
 };
 
 /**
+ * SignInRequest
+ */
+export type SignInRequest = {
+    /**
+     * Token
+     *
+     * an API token (`sidewalk token create NAME --role ROLE`)
+     */
+    token: string;
+};
+
+/**
  * SituationPublic
  */
 export type SituationPublic = {
@@ -3745,6 +3757,32 @@ export type PlannersCreatePlanErrors = {
             message: string;
         };
     };
+    /**
+     * too_many_requests
+     */
+    429: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+    /**
+     * timeout
+     */
+    504: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
 };
 
 export type PlannersCreatePlanError = PlannersCreatePlanErrors[keyof PlannersCreatePlanErrors];
@@ -5224,6 +5262,40 @@ export type ScenesStartLiveViewResponses = {
 
 export type ScenesStartLiveViewResponse = ScenesStartLiveViewResponses[keyof ScenesStartLiveViewResponses];
 
+export type SessionDeleteSessionData = {
+    body?: never;
+    path?: never;
+    query?: never;
+    url: '/api/v1/session';
+};
+
+export type SessionDeleteSessionErrors = {
+    /**
+     * forbidden
+     */
+    403: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+};
+
+export type SessionDeleteSessionError = SessionDeleteSessionErrors[keyof SessionDeleteSessionErrors];
+
+export type SessionDeleteSessionResponses = {
+    /**
+     * Successful Response
+     */
+    204: void;
+};
+
+export type SessionDeleteSessionResponse = SessionDeleteSessionResponses[keyof SessionDeleteSessionResponses];
+
 export type SessionReadSessionData = {
     body?: never;
     path?: never;
@@ -5257,6 +5329,92 @@ export type SessionReadSessionResponses = {
 };
 
 export type SessionReadSessionResponse = SessionReadSessionResponses[keyof SessionReadSessionResponses];
+
+export type SessionCreateSessionData = {
+    body: SignInRequest;
+    path?: never;
+    query?: never;
+    url: '/api/v1/session';
+};
+
+export type SessionCreateSessionErrors = {
+    /**
+     * bad_request
+     */
+    400: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+    /**
+     * unauthorized
+     */
+    401: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+    /**
+     * forbidden
+     */
+    403: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+    /**
+     * payload_too_large
+     */
+    413: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+    /**
+     * validation_error
+     */
+    422: {
+        error: {
+            code: string;
+            /**
+             * machine-readable specifics (null when there are none)
+             */
+            detail: unknown;
+            message: string;
+        };
+    };
+};
+
+export type SessionCreateSessionError = SessionCreateSessionErrors[keyof SessionCreateSessionErrors];
+
+export type SessionCreateSessionResponses = {
+    /**
+     * Successful Response
+     */
+    200: SessionPublic;
+};
+
+export type SessionCreateSessionResponse = SessionCreateSessionResponses[keyof SessionCreateSessionResponses];
 
 export type TokensReadTokensData = {
     body?: never;

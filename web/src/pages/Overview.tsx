@@ -9,7 +9,7 @@ import { Cdf } from '../components/Cdf';
 import { DataBadge } from '../components/DataBadge';
 import { ErrorBox, Loading } from '../components/ErrorBox';
 import { useDataset } from '../lib/dataset';
-import { metres, pct, viridis } from '../lib/format';
+import { inkOnViridis, metres, pct, viridis } from '../lib/format';
 import { queueHref, type QueueQuery } from '../lib/queue';
 
 function configQuery(dataset: string, row: { planner: string; planner_config_id: number }): QueueQuery {
@@ -144,7 +144,7 @@ function TagGrid({ dataset, rows }: { dataset: string; rows: PlannerCompliancePu
                   if (!s || v === null || v === undefined) return <td key={c.label}>–</td>;
                   const bg = viridis(v / 100);
                   return (
-                    <td key={c.label} style={{ background: bg, color: v > 60 ? '#000' : '#fff' }}>
+                    <td key={c.label} style={{ background: bg, color: inkOnViridis(v / 100) }}>
                       <Link
                         className="cell-link"
                         to={queueHref({ ...configQuery(dataset, r), label: c.label })}

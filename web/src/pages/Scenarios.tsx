@@ -322,32 +322,40 @@ function QueueList({ q }: { q: QueueQuery }) {
         {meta?.planner ? `, ${meta.planner} (config ${meta.planner_config_id ?? '–'})` : ''}, sorted{' '}
         {meta?.sort === 'worst' ? 'worst first' : meta?.sort === 'best' ? 'best first' : 'by bag and time'}
       </p>
-      <div className="queue-head" role="row">
-        <span>scenario</span>
-        <span>bag</span>
-        <span>t</span>
-        <span>Hausdorff</span>
-        {meta?.vs_planner && <span>{meta.vs_planner}</span>}
-        <span>tags / situations</span>
-        <span>annotations</span>
-      </div>
-      <div ref={scroller} className="queue-scroll" data-testid="queue-scroll">
-        <ol style={{ height: virtual.getTotalSize(), position: 'relative' }} className="queue-rows">
-          {rows.map((r) => {
-            const it = item(r.index);
-            return (
-              <li
-                key={r.key}
-                className="queue-row"
-                data-testid="queue-row"
-                data-index={r.index}
-                style={{ position: 'absolute', top: 0, left: 0, right: 0, height: ROW_PX, transform: `translateY(${r.start}px)` }}
-              >
-                {it ? <Row item={it} vs={Boolean(meta?.vs_planner)} href={scenarioHref(it.id, encodeList(q), r.index)} /> : <span className="muted">…</span>}
-              </li>
-            );
-          })}
-        </ol>
+      {/* An ARIA table: the header's names reach screen readers with each cell, and
+          aria-rowcount/rowindex say where the virtual window's rows sit in the whole list. */}
+      <div role="table" aria-label="Scenarios" aria-rowcount={count + 1}>
+        <div role="rowgroup">
+          <div className="queue-head" role="row" aria-rowindex={1}>
+            <span role="columnheader">scenario</span>
+            <span role="columnheader">bag</span>
+            <span role="columnheader">t</span>
+            <span role="columnheader">Hausdorff</span>
+            {meta?.vs_planner && <span role="columnheader">{meta.vs_planner}</span>}
+            <span role="columnheader">tags / situations</span>
+            <span role="columnheader">annotations</span>
+          </div>
+        </div>
+        <div ref={scroller} className="queue-scroll" data-testid="queue-scroll">
+          <div role="rowgroup" style={{ height: virtual.getTotalSize(), position: 'relative' }} className="queue-rows">
+            {rows.map((r) => {
+              const it = item(r.index);
+              return (
+                <div
+                  key={r.key}
+                  role="row"
+                  aria-rowindex={r.index + 2}
+                  className="queue-row"
+                  data-testid="queue-row"
+                  data-index={r.index}
+                  style={{ position: 'absolute', top: 0, left: 0, right: 0, height: ROW_PX, transform: `translateY(${r.start}px)` }}
+                >
+                  {it ? <Row item={it} vs={Boolean(meta?.vs_planner)} href={scenarioHref(it.id, encodeList(q), r.index)} /> : <span role="cell" className="muted">…</span>}
+                </div>
+              );
+            })}
+          </div>
+        </div>
       </div>
     </div>
   );
@@ -356,17 +364,21 @@ function QueueList({ q }: { q: QueueQuery }) {
 function Row({ item, vs, href }: { item: QueueItemPublic; vs: boolean; href: string }) {
   return (
     <>
-      <Link to={href}>#{item.id}</Link>
-      <Link to={`/bags/${item.bag_id}`} className="ellipsis" title={item.bag}>
-        {item.bag}
-      </Link>
-      <span>{item.t.toFixed(1)} s</span>
-      <span data-testid="hausdorff" data-value={item.hausdorff ?? 'inf'} className={item.compliant === false ? 'bad' : ''}>
+      <span role="cell">
+        <Link to={href}>#{item.id}</Link>
+      </span>
+      <span role="cell" className="ellipsis">
+        <Link to={`/bags/${item.bag_id}`} title={item.bag}>
+          {item.bag}
+        </Link>
+      </span>
+      <span role="cell">{item.t.toFixed(1)} s</span>
+      <span role="cell" data-testid="hausdorff" data-value={item.hausdorff ?? 'inf'} className={item.compliant === false ? 'bad' : ''}>
         {item.status === null ? '–' : metres(item.hausdorff)}
       </span>
-      {vs && <span>{metres(item.vs_hausdorff)}</span>}
-      <span className="ellipsis">{item.labels.join(', ')}</span>
-      <span className="ellipsis">
+      {vs && <span role="cell">{metres(item.vs_hausdorff)}</span>}
+      <span role="cell" className="ellipsis">{item.labels.join(', ')}</span>
+      <span role="cell" className="ellipsis">
         {item.n_annotations ? `${item.n_annotations}: ${item.annotation_tags.join(', ')}` : ''}
       </span>
     </>

@@ -3,8 +3,8 @@
 import { type InfiniteData, infiniteQueryOptions, queryOptions, type UseMutationOptions } from '@tanstack/react-query';
 
 import { client } from '../client.gen';
-import { annotationsCreateAnnotation, annotationsDeleteAnnotation, annotationsReadAnnotation, annotationsReadAnnotations, annotationsReadAnnotationTags, annotationsUpdateAnnotation, bagsReadBag, bagsReadBags, bagsReadBagTimeline, datasetsImportBags, datasetsReadDataRoots, datasetsReadDataset, datasetsReadDatasets, healthReadHealth, jobsCancelJob, jobsCreateJob, jobsReadJob, jobsReadJobResults, jobsReadJobs, type Options, plannersCreatePlan, plannersReadPlanner, plannersReadPlanners, resultsReadCdf, resultsReadCompliance, resultsReadExportCsv, resultsReadExportParquet, reviewReadQueue, reviewReadSample, reviewReadSampleTallyCsv, scenariosReadScenario, scenariosReadScenarioBev, scenariosReadScenarios, scenesReadBagCamera, scenesReadScenarioCamera, scenesReadScene, scenesReadSceneCostmap, scenesReadScenePeople, scenesReadSceneView3D, scenesStartLiveView, scenesStopLiveView, sessionReadSession, tokensCreateToken, tokensReadTokens, tokensRevokeToken } from '../sdk.gen';
-import type { AnnotationsCreateAnnotationData, AnnotationsCreateAnnotationError, AnnotationsCreateAnnotationResponse, AnnotationsDeleteAnnotationData, AnnotationsDeleteAnnotationError, AnnotationsDeleteAnnotationResponse, AnnotationsReadAnnotationData, AnnotationsReadAnnotationError, AnnotationsReadAnnotationResponse, AnnotationsReadAnnotationsData, AnnotationsReadAnnotationsError, AnnotationsReadAnnotationsResponse, AnnotationsReadAnnotationTagsData, AnnotationsReadAnnotationTagsError, AnnotationsReadAnnotationTagsResponse, AnnotationsUpdateAnnotationData, AnnotationsUpdateAnnotationError, AnnotationsUpdateAnnotationResponse, BagsReadBagData, BagsReadBagError, BagsReadBagResponse, BagsReadBagsData, BagsReadBagsError, BagsReadBagsResponse, BagsReadBagTimelineData, BagsReadBagTimelineError, BagsReadBagTimelineResponse, DatasetsImportBagsData, DatasetsImportBagsError, DatasetsImportBagsResponse, DatasetsReadDataRootsData, DatasetsReadDataRootsError, DatasetsReadDataRootsResponse, DatasetsReadDatasetData, DatasetsReadDatasetError, DatasetsReadDatasetResponse, DatasetsReadDatasetsData, DatasetsReadDatasetsError, DatasetsReadDatasetsResponse, HealthReadHealthData, HealthReadHealthError, HealthReadHealthResponse, JobsCancelJobData, JobsCancelJobError, JobsCancelJobResponse, JobsCreateJobData, JobsCreateJobError, JobsCreateJobResponse, JobsReadJobData, JobsReadJobError, JobsReadJobResponse, JobsReadJobResultsData, JobsReadJobResultsError, JobsReadJobResultsResponse, JobsReadJobsData, JobsReadJobsError, JobsReadJobsResponse, PlannersCreatePlanData, PlannersCreatePlanError, PlannersCreatePlanResponse, PlannersReadPlannerData, PlannersReadPlannerError, PlannersReadPlannerResponse, PlannersReadPlannersData, PlannersReadPlannersError, PlannersReadPlannersResponse, ResultsReadCdfData, ResultsReadCdfError, ResultsReadCdfResponse, ResultsReadComplianceData, ResultsReadComplianceError, ResultsReadComplianceResponse, ResultsReadExportCsvData, ResultsReadExportCsvError, ResultsReadExportCsvResponse, ResultsReadExportParquetData, ResultsReadExportParquetError, ResultsReadExportParquetResponse, ReviewReadQueueData, ReviewReadQueueError, ReviewReadQueueResponse, ReviewReadSampleData, ReviewReadSampleError, ReviewReadSampleResponse, ReviewReadSampleTallyCsvData, ReviewReadSampleTallyCsvError, ReviewReadSampleTallyCsvResponse, ScenariosReadScenarioBevData, ScenariosReadScenarioBevError, ScenariosReadScenarioBevResponse, ScenariosReadScenarioData, ScenariosReadScenarioError, ScenariosReadScenarioResponse, ScenariosReadScenariosData, ScenariosReadScenariosError, ScenariosReadScenariosResponse, ScenesReadBagCameraData, ScenesReadBagCameraError, ScenesReadBagCameraResponse, ScenesReadScenarioCameraData, ScenesReadScenarioCameraError, ScenesReadScenarioCameraResponse, ScenesReadSceneCostmapData, ScenesReadSceneCostmapError, ScenesReadSceneCostmapResponse, ScenesReadSceneData, ScenesReadSceneError, ScenesReadScenePeopleData, ScenesReadScenePeopleError, ScenesReadScenePeopleResponse, ScenesReadSceneResponse, ScenesReadSceneView3dData, ScenesReadSceneView3dError, ScenesReadSceneView3dResponse, ScenesStartLiveViewData, ScenesStartLiveViewError, ScenesStartLiveViewResponse, ScenesStopLiveViewData, ScenesStopLiveViewError, ScenesStopLiveViewResponse, SessionReadSessionData, SessionReadSessionError, SessionReadSessionResponse, TokensCreateTokenData, TokensCreateTokenError, TokensCreateTokenResponse, TokensReadTokensData, TokensReadTokensError, TokensReadTokensResponse, TokensRevokeTokenData, TokensRevokeTokenError, TokensRevokeTokenResponse } from '../types.gen';
+import { annotationsCreateAnnotation, annotationsDeleteAnnotation, annotationsReadAnnotation, annotationsReadAnnotations, annotationsReadAnnotationTags, annotationsUpdateAnnotation, bagsReadBag, bagsReadBags, bagsReadBagTimeline, datasetsImportBags, datasetsReadDataRoots, datasetsReadDataset, datasetsReadDatasets, healthReadHealth, jobsCancelJob, jobsCreateJob, jobsReadJob, jobsReadJobResults, jobsReadJobs, type Options, plannersCreatePlan, plannersReadPlanner, plannersReadPlanners, resultsReadCdf, resultsReadCompliance, resultsReadExportCsv, resultsReadExportParquet, reviewReadQueue, reviewReadSample, reviewReadSampleTallyCsv, scenariosReadScenario, scenariosReadScenarioBev, scenariosReadScenarios, scenesReadBagCamera, scenesReadScenarioCamera, scenesReadScene, scenesReadSceneCostmap, scenesReadScenePeople, scenesReadSceneView3D, scenesStartLiveView, scenesStopLiveView, sessionCreateSession, sessionDeleteSession, sessionReadSession, tokensCreateToken, tokensReadTokens, tokensRevokeToken } from '../sdk.gen';
+import type { AnnotationsCreateAnnotationData, AnnotationsCreateAnnotationError, AnnotationsCreateAnnotationResponse, AnnotationsDeleteAnnotationData, AnnotationsDeleteAnnotationError, AnnotationsDeleteAnnotationResponse, AnnotationsReadAnnotationData, AnnotationsReadAnnotationError, AnnotationsReadAnnotationResponse, AnnotationsReadAnnotationsData, AnnotationsReadAnnotationsError, AnnotationsReadAnnotationsResponse, AnnotationsReadAnnotationTagsData, AnnotationsReadAnnotationTagsError, AnnotationsReadAnnotationTagsResponse, AnnotationsUpdateAnnotationData, AnnotationsUpdateAnnotationError, AnnotationsUpdateAnnotationResponse, BagsReadBagData, BagsReadBagError, BagsReadBagResponse, BagsReadBagsData, BagsReadBagsError, BagsReadBagsResponse, BagsReadBagTimelineData, BagsReadBagTimelineError, BagsReadBagTimelineResponse, DatasetsImportBagsData, DatasetsImportBagsError, DatasetsImportBagsResponse, DatasetsReadDataRootsData, DatasetsReadDataRootsError, DatasetsReadDataRootsResponse, DatasetsReadDatasetData, DatasetsReadDatasetError, DatasetsReadDatasetResponse, DatasetsReadDatasetsData, DatasetsReadDatasetsError, DatasetsReadDatasetsResponse, HealthReadHealthData, HealthReadHealthError, HealthReadHealthResponse, JobsCancelJobData, JobsCancelJobError, JobsCancelJobResponse, JobsCreateJobData, JobsCreateJobError, JobsCreateJobResponse, JobsReadJobData, JobsReadJobError, JobsReadJobResponse, JobsReadJobResultsData, JobsReadJobResultsError, JobsReadJobResultsResponse, JobsReadJobsData, JobsReadJobsError, JobsReadJobsResponse, PlannersCreatePlanData, PlannersCreatePlanError, PlannersCreatePlanResponse, PlannersReadPlannerData, PlannersReadPlannerError, PlannersReadPlannerResponse, PlannersReadPlannersData, PlannersReadPlannersError, PlannersReadPlannersResponse, ResultsReadCdfData, ResultsReadCdfError, ResultsReadCdfResponse, ResultsReadComplianceData, ResultsReadComplianceError, ResultsReadComplianceResponse, ResultsReadExportCsvData, ResultsReadExportCsvError, ResultsReadExportCsvResponse, ResultsReadExportParquetData, ResultsReadExportParquetError, ResultsReadExportParquetResponse, ReviewReadQueueData, ReviewReadQueueError, ReviewReadQueueResponse, ReviewReadSampleData, ReviewReadSampleError, ReviewReadSampleResponse, ReviewReadSampleTallyCsvData, ReviewReadSampleTallyCsvError, ReviewReadSampleTallyCsvResponse, ScenariosReadScenarioBevData, ScenariosReadScenarioBevError, ScenariosReadScenarioBevResponse, ScenariosReadScenarioData, ScenariosReadScenarioError, ScenariosReadScenarioResponse, ScenariosReadScenariosData, ScenariosReadScenariosError, ScenariosReadScenariosResponse, ScenesReadBagCameraData, ScenesReadBagCameraError, ScenesReadBagCameraResponse, ScenesReadScenarioCameraData, ScenesReadScenarioCameraError, ScenesReadScenarioCameraResponse, ScenesReadSceneCostmapData, ScenesReadSceneCostmapError, ScenesReadSceneCostmapResponse, ScenesReadSceneData, ScenesReadSceneError, ScenesReadScenePeopleData, ScenesReadScenePeopleError, ScenesReadScenePeopleResponse, ScenesReadSceneResponse, ScenesReadSceneView3dData, ScenesReadSceneView3dError, ScenesReadSceneView3dResponse, ScenesStartLiveViewData, ScenesStartLiveViewError, ScenesStartLiveViewResponse, ScenesStopLiveViewData, ScenesStopLiveViewError, ScenesStopLiveViewResponse, SessionCreateSessionData, SessionCreateSessionError, SessionCreateSessionResponse, SessionDeleteSessionData, SessionDeleteSessionError, SessionDeleteSessionResponse, SessionReadSessionData, SessionReadSessionError, SessionReadSessionResponse, TokensCreateTokenData, TokensCreateTokenError, TokensCreateTokenResponse, TokensReadTokensData, TokensReadTokensError, TokensReadTokensResponse, TokensRevokeTokenData, TokensRevokeTokenError, TokensRevokeTokenResponse } from '../types.gen';
 
 export type QueryKey<TOptions extends Options> = [
     Pick<TOptions, 'baseUrl' | 'body' | 'headers' | 'path' | 'query'> & {
@@ -561,8 +561,12 @@ export const plannersReadPlannerOptions = (options: Options<PlannersReadPlannerD
  * Plan one scenario now
  *
  * Run a planner on one scenario now and score it against the demonstration (nothing is
- * stored); needs an ``experimenter`` token. 404 for an unknown planner or scenario, 422 for a
- * parameter the planner does not have or a value it refuses.
+ * stored); needs an ``experimenter`` token. The plan runs on the server's plan workers, never
+ * on the request's thread, so other requests go on meanwhile. The same plan asked again
+ * (scenario, planner configuration) answers from a cache: header ``X-Sidewalk-Plan-Cache``
+ * says ``hit`` or ``miss``. 404 for an unknown planner or scenario, 422 for a parameter the
+ * planner does not have or a value it refuses, 429 when every worker and queue place is
+ * taken, 504 past ``SIDEWALK_PLAN_TIMEOUT_S`` (the plan runs on and is cached).
  */
 export const plannersCreatePlanMutation = (options?: Partial<Options<PlannersCreatePlanData>>): UseMutationOptions<PlannersCreatePlanResponse, PlannersCreatePlanError, Options<PlannersCreatePlanData>> => {
     const mutationOptions: UseMutationOptions<PlannersCreatePlanResponse, PlannersCreatePlanError, Options<PlannersCreatePlanData>> = {
@@ -986,6 +990,27 @@ export const scenesStartLiveViewMutation = (options?: Partial<Options<ScenesStar
     return mutationOptions;
 };
 
+/**
+ * Sign out: end the cookie session
+ *
+ * End this browser's session and clear its cookie (204 also when there was none, so
+ * signing out twice is harmless). A bearer token is not affected: revoke it with
+ * ``DELETE /tokens/{name}``. 403 for a request from another site.
+ */
+export const sessionDeleteSessionMutation = (options?: Partial<Options<SessionDeleteSessionData>>): UseMutationOptions<SessionDeleteSessionResponse, SessionDeleteSessionError, Options<SessionDeleteSessionData>> => {
+    const mutationOptions: UseMutationOptions<SessionDeleteSessionResponse, SessionDeleteSessionError, Options<SessionDeleteSessionData>> = {
+        mutationFn: async (fnOptions) => {
+            const { data } = await sessionDeleteSession({
+                ...options,
+                ...fnOptions,
+                throwOnError: true
+            });
+            return data;
+        }
+    };
+    return mutationOptions;
+};
+
 export const sessionReadSessionQueryKey = (options?: Options<SessionReadSessionData>) => createQueryKey('sessionReadSession', options);
 
 /**
@@ -1008,6 +1033,29 @@ export const sessionReadSessionOptions = (options?: Options<SessionReadSessionDa
     },
     queryKey: sessionReadSessionQueryKey(options)
 });
+
+/**
+ * Sign in: exchange a token for a session cookie
+ *
+ * Check the token and set an HttpOnly, SameSite=Strict cookie ``sidewalk_session`` for
+ * ``SIDEWALK_API_SESSION_TTL_H`` hours (Secure over https); later requests from this
+ * browser need no Authorization header, and their writes must come from this server's own
+ * pages (``Origin``). 401 for an unknown or revoked token, 403 for a request from another
+ * site. A session ends at sign-out, at expiry, or when its token is revoked.
+ */
+export const sessionCreateSessionMutation = (options?: Partial<Options<SessionCreateSessionData>>): UseMutationOptions<SessionCreateSessionResponse, SessionCreateSessionError, Options<SessionCreateSessionData>> => {
+    const mutationOptions: UseMutationOptions<SessionCreateSessionResponse, SessionCreateSessionError, Options<SessionCreateSessionData>> = {
+        mutationFn: async (fnOptions) => {
+            const { data } = await sessionCreateSession({
+                ...options,
+                ...fnOptions,
+                throwOnError: true
+            });
+            return data;
+        }
+    };
+    return mutationOptions;
+};
 
 export const tokensReadTokensQueryKey = (options?: Options<TokensReadTokensData>) => createQueryKey('tokensReadTokens', options);
 
