@@ -6,32 +6,11 @@ from __future__ import annotations
 import csv
 import io
 import re
-from typing import Any
-from urllib.parse import parse_qs, urlparse
 
-import httpx
 from playwright.sync_api import Page, expect
 
 from tests.web.conftest import Site
-
-TIMEOUT_MS = 30_000
-
-
-def api(site: Site, path: str, **params: Any) -> Any:
-    r = httpx.get(f"{site.url}/api/v1{path}", params=params, timeout=30)
-    assert r.status_code == 200, r.text
-    return r.json()
-
-
-def query_of(page: Page) -> dict[str, str]:
-    return {k: v[0] for k, v in parse_qs(urlparse(page.url).query).items()}
-
-
-def sign_in(page: Page, site: Site, role: str) -> None:
-    page.goto(f"{site.url}/sign-in")
-    page.get_by_label("API token").fill(site.tokens[role])
-    page.get_by_role("button", name="Sign in").click()
-    expect(page.get_by_test_id("who")).to_contain_text(f"web-{role} ({role})", timeout=TIMEOUT_MS)
+from tests.web.pages import TIMEOUT_MS, api, query_of, sign_in
 
 
 def visible_hausdorff(page: Page) -> list[float]:
