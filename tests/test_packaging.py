@@ -115,8 +115,9 @@ def test_wheel_carries_migrations_license_and_data(dist: tuple[Path, str]) -> No
     for name in ("env.py", "script.py.mako"):
         assert f"{MIGRATIONS_IN_WHEEL}/{name}" in names
     assert "server/data/robots.yaml" in names
-    # The dashboard's build (server/web_dist/, where it has been built): every file of it.
-    web = (ROOT / "server" / "web_dist").rglob("*")
+    # The dashboard's build (server/web_dist/, where it has been built): every file of it but
+    # scripts/web.sh's build stamp (.source-hash), which only says when to rebuild.
+    web = (p for p in (ROOT / "server" / "web_dist").rglob("*") if not p.name.startswith("."))
     missing = [n for p in web if p.is_file() and (n := p.relative_to(ROOT).as_posix()) not in names]
     assert not missing, f"dashboard files missing from {wheel.name}: {missing}"
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names), sorted(names)
