@@ -188,17 +188,7 @@ def _filtered(
     if r.empty:
         q = q.where(false())
     if score is not None:
-        q = q.join(
-            score,
-            and_(
-                col(score.scenario_id) == col(Scenario.id),
-                col(score.planner_config_id) == r.config_id,
-            ),
-        )
-        if f.hausdorff_min is not None:
-            q = q.where(score.hausdorff >= f.hausdorff_min)
-        if f.hausdorff_max is not None:
-            q = q.where(score.hausdorff <= f.hausdorff_max)
+        q = _join_score(q, score, r.config_id, f.hausdorff_min, f.hausdorff_max)
         if f.outcome == "compliant":
             q = q.where(score.hausdorff <= settings.eps_m)
         elif f.outcome == "not_compliant":
@@ -206,18 +196,26 @@ def _filtered(
         elif f.outcome == "deviation":
             q = q.where(score.hausdorff > settings.deviation_m)
     if vs is not None:
-        q = q.join(
-            vs,
-            and_(
-                col(vs.scenario_id) == col(Scenario.id),
-                col(vs.planner_config_id) == r.vs_config_id,
-            ),
-        )
-        if f.vs_hausdorff_min is not None:
-            q = q.where(vs.hausdorff >= f.vs_hausdorff_min)
-        if f.vs_hausdorff_max is not None:
-            q = q.where(vs.hausdorff <= f.vs_hausdorff_max)
+        q = _join_score(q, vs, r.vs_config_id, f.vs_hausdorff_min, f.vs_hausdorff_max)
     return q, score
+
+
+def _join_score(
+    q: Any, score: Any, config_id: int | None, h_min: float | None, h_max: float | None
+) -> Any:
+    """``q`` joined to ``score`` (an aliased Score) of one planner config, Hausdorff bounded."""
+    q = q.join(
+        score,
+        and_(
+            col(score.scenario_id) == col(Scenario.id),
+            col(score.planner_config_id) == config_id,
+        ),
+    )
+    if h_min is not None:
+        q = q.where(score.hausdorff >= h_min)
+    if h_max is not None:
+        q = q.where(score.hausdorff <= h_max)
+    return q
 
 
 def _annotations_of(

@@ -111,8 +111,7 @@ def test_bytes_equal_the_response_model_path(
 def test_a_label_filter_matches_the_reference(client, env) -> None:  # noqa: ANN001
     with Session(env.engine) as s:
         label = s.exec(select(ScenarioLabel.label).order_by(col(ScenarioLabel.label))).first()
-        if label is None:
-            pytest.skip("the generated bag has no labels")
+        assert label is not None, "the generated campus bag carries situation labels"
         ref = _reference(s, {"label": label, "limit": 500})
     r = client.get("/scenarios", params={"label": label, "limit": 500})
     assert (
