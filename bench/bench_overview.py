@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from server_timing import ServerTimer
 
 DATASET = "SYNTHETIC-bench-overview"
 TARGET_MS = 100.0
@@ -277,26 +278,6 @@ def check_against_reference(
 
 
 # ------------------------------------------------------------------------------------ timing
-class ServerTimer:
-    """ASGI wrapper: the time from the request reaching the app to its last body byte sent,
-    measured on the server's event loop."""
-
-    def __init__(self, app: Any) -> None:
-        self.app = app
-        self.times_ms: list[float] = []
-
-    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        t = time.perf_counter()
-
-        async def timed_send(message: Any) -> None:
-            await send(message)
-            if message["type"] == "http.response.body" and not message.get("more_body"):
-                self.times_ms.append((time.perf_counter() - t) * 1e3)
-
-        await self.app(scope, receive, timed_send)
 
 
 def timed_ms(fn: Callable[[], Any], repeats: int) -> list[float]:

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from server_timing import ServerTimer
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out" / "scene"
@@ -54,28 +55,6 @@ def timed(
         fn()
         ts.append((clock() - t) * 1e3)
     return statistics.median(ts)
-
-
-class ServerTimer:
-    """ASGI wrapper: the time from the request reaching the app to its last body byte sent,
-    measured on the server's event loop (what the client's thread hops do not blur)."""
-
-    def __init__(self, app: Any) -> None:
-        self.app = app
-        self.times_ms: list[float] = []
-
-    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        t = time.perf_counter()
-
-        async def timed_send(message: Any) -> None:
-            await send(message)
-            if message["type"] == "http.response.body" and not message.get("more_body"):
-                self.times_ms.append((time.perf_counter() - t) * 1e3)
-
-        await self.app(scope, receive, timed_send)
 
 
 def server_median(timer: ServerTimer, fn: Callable[[], Any], repeats: int) -> float:
