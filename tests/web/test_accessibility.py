@@ -21,17 +21,11 @@ import pytest
 from playwright.sync_api import Page, expect
 
 from tests.web.conftest import ROOT, Site
+from tests.web.pages import TIMEOUT_MS, api
 
 AXE_JS = ROOT / "web" / "node_modules" / "axe-core" / "axe.min.js"
-TIMEOUT_MS = 30_000
 BLOCKING = ("serious", "critical")
 DRAWN = "id => performance.getEntriesByName('sw:canvas-drawn').some(e => e.detail.scenario === id)"
-
-
-def api(site: Site, path: str, **params: Any) -> Any:
-    r = httpx.get(f"{site.url}/api/v1{path}", params=params, timeout=60)
-    assert r.status_code == 200, r.text
-    return r.json()
 
 
 @dataclass(frozen=True)
